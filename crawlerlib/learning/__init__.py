@@ -1,0 +1,1 @@
+"""Learning: Q-table, policies, learners, planning, experiments, evaluation, batch runs."""

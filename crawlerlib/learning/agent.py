@@ -1,0 +1,105 @@
+"""The agent: a policy that acts, and observers that learn from what happens.
+
+This is the Teachingbox design the paper's Algorithm 2 uses: the agent only
+chooses actions; learners are *observers* told about every transition. So one
+agent can feed several learners, a human trainer can drive while Q-learning
+watches, and a recorded history can be replayed into a learner later.
+
+An observer is any object with ``observe(transition) -> float | None`` (the
+TD error, if it has one). It may also have ``begin_episode()`` (clear
+eligibility traces) and ``needs_next_action = True`` (on-policy learners such
+as SARSA, which need the next action before they update).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Transition:
+    """One step of experience: in ``state`` the agent did ``action`` and got ``reward``.
+
+    ``next_action`` is the action the agent will take next (known only for
+    on-policy learners, else ``None``); ``next_mask`` the possible actions there.
+    """
+
+    state: Any
+    action: int
+    reward: float
+    next_state: Any
+    terminated: bool = False
+    truncated: bool = False
+    next_action: int | None = None
+    next_mask: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+
+class Agent:
+    """Chooses actions with ``policy`` and tells every observer what happened.
+
+    Args:
+        policy: any :class:`~crawlerlib.learning.policies.Policy`; it may be
+            replaced between two steps (``agent.policy = ...``).
+    """
+
+    def __init__(self, policy) -> None:
+        self.policy = policy
+        self.observers: list = []
+        self.state = None
+        self.mask = None
+        self._next_action: int | None = None
+
+    def add_observer(self, observer) -> None:
+        """Attach a learner (anything with ``observe(transition)``)."""
+        if not callable(getattr(observer, "observe", None)):
+            raise ValueError(f"an observer needs an observe(transition) method, got {observer!r}")
+        self.observers.append(observer)
+
+    def remove_observer(self, observer) -> None:
+        self.observers.remove(observer)
+
+    def begin_episode(self, state, info: dict | None = None) -> None:
+        """Start an episode in ``state`` (what ``env.reset()`` returned)."""
+        self.state = state
+        self.mask = (info or {}).get("action_mask")
+        self._next_action = None
+        for observer in self.observers:
+            begin = getattr(observer, "begin_episode", None)
+            if begin is not None:
+                begin()
+
+    def choose_action(self) -> int:
+        """The action for the current state (chosen once, then remembered)."""
+        if self._next_action is None:
+            self._next_action = int(self.policy.select(self.state, self.mask))
+        return self._next_action
+
+    def step(self, env) -> tuple[Transition, float | None]:
+        """Act once in ``env``, let the observers learn, and return ``(transition, td_error)``."""
+        if self.state is None:
+            raise RuntimeError("call agent.begin_episode(*env.reset()) before the first step")
+        action = self.choose_action()
+        next_state, reward, terminated, truncated, info = env.step(action)
+        next_mask = info.get("action_mask")
+        next_action = None
+        if not terminated and any(getattr(o, "needs_next_action", False) for o in self.observers):
+            next_action = int(self.policy.select(next_state, next_mask))
+        transition = Transition(self.state, action, reward, next_state, terminated, truncated,
+                                next_action, next_mask, info)
+        td_error = self.tell(transition)
+        self.policy.after_step()
+        self.state, self.mask, self._next_action = next_state, next_mask, next_action
+        return transition, td_error
+
+    def tell(self, transition: Transition) -> float | None:
+        """Pass a transition to every observer; return the first TD error reported."""
+        td_error = None
+        for observer in self.observers:
+            result = observer.observe(transition)
+            if td_error is None and result is not None:
+                td_error = float(result)
+        return td_error

@@ -1,0 +1,230 @@
+"""Experiments: run an agent in an environment for some episodes of some steps.
+
+``Experiment(agent, env, episodes=1, steps=300).run()`` is the paper's lab run.
+An experiment can also go one ``step()`` at a time (the dashboard's Step
+button), be paused, resumed or stopped from another thread (the dashboard runs
+it in a background thread while sliders change α, γ and ε), switch to another
+environment without losing the Q-table (simulation → robot), and keeps a
+history of every step that can be replayed into a learner.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from crawlerlib._validate import check_int
+from crawlerlib.learning.agent import Agent, Transition
+
+
+@dataclass
+class History:
+    """What happened at every step, as parallel lists (one entry per step)."""
+
+    episode: list = field(default_factory=list)
+    state: list = field(default_factory=list)
+    action: list = field(default_factory=list)
+    reward: list = field(default_factory=list)
+    next_state: list = field(default_factory=list)
+    terminated: list = field(default_factory=list)
+    truncated: list = field(default_factory=list)
+    td_error: list = field(default_factory=list)
+    epsilon: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.reward)
+
+    def append(self, episode: int, transition: Transition, td_error, epsilon) -> None:
+        self.episode.append(episode)
+        self.state.append(transition.state)
+        self.action.append(transition.action)
+        self.reward.append(transition.reward)
+        self.next_state.append(transition.next_state)
+        self.terminated.append(transition.terminated)
+        self.truncated.append(transition.truncated)
+        self.td_error.append(np.nan if td_error is None else td_error)
+        self.epsilon.append(epsilon)
+
+    @property
+    def rewards(self) -> np.ndarray:
+        return np.asarray(self.reward, dtype=float)
+
+    def transitions(self):
+        """The steps as :class:`Transition` objects, with the next action filled in."""
+        for i in range(len(self)):
+            same_episode = i + 1 < len(self) and self.episode[i + 1] == self.episode[i]
+            yield Transition(self.state[i], self.action[i], self.reward[i], self.next_state[i],
+                             self.terminated[i], self.truncated[i],
+                             self.action[i + 1] if same_episode else None)
+
+    def replay_into(self, *learners) -> int:
+        """Let learners learn from these steps as if they had watched them (e.g. a
+        human trainer's demonstration). Returns the number of steps replayed."""
+        count, episode = 0, None
+        for t, ep in zip(self.transitions(), self.episode):
+            for learner in learners:
+                if ep != episode and hasattr(learner, "begin_episode"):
+                    learner.begin_episode()
+                learner.observe(t)
+            episode, count = ep, count + 1
+        return count
+
+
+@dataclass
+class StepRecord:
+    """What one ``Experiment.step()`` did, passed to step observers."""
+
+    episode: int
+    step: int
+    transition: Transition
+    td_error: float | None
+
+
+class Experiment:
+    """Run ``agent`` in ``env`` for ``episodes`` episodes of at most ``steps`` steps.
+
+    Args:
+        agent: the :class:`Agent` (its policy and learners).
+        env: a Gymnasium environment (CrawlerSim, GridWorld, CrawlerRobot, ...).
+        episodes: number of episodes (≥ 1).
+        steps: step limit per episode (≥ 1); the crawler never ends an episode by itself.
+        seed: seed for the environment's first reset (reproducible runs).
+        progress: show a progress bar (tqdm) during :meth:`run`.
+    """
+
+    def __init__(self, agent: Agent, env, episodes: int = 1, steps: int = 300, *,
+                 seed: int | None = None, progress: bool = False) -> None:
+        if not isinstance(agent, Agent):
+            raise ValueError(f"agent must be a crawlerlib Agent, got {agent!r}")
+        self.agent = agent
+        self.env = env
+        self.episodes = check_int("episodes", episodes, 1)
+        self.steps = check_int("steps", steps, 1)
+        self.seed = seed
+        self.progress = progress
+        self.history = History()
+        self.lock = threading.RLock()
+        self.episode = 0
+        self.step_in_episode = 0
+        self.total_steps = 0
+        self.episode_rewards: list[float] = []
+        self._episode_reward = 0.0
+        self._need_reset = True
+        self._seeded = False
+        self._stop = threading.Event()
+        self._running = threading.Event()
+        self._running.set()
+        self.step_observers: list = []
+        self.episode_observers: list = []
+
+    # --- observers ------------------------------------------------------------------------
+
+    def add_step_observer(self, callback) -> None:
+        """``callback(experiment, record)`` after every step (a :class:`StepRecord`)."""
+        self.step_observers.append(callback)
+
+    def add_episode_observer(self, callback) -> None:
+        """``callback(experiment, episode, total_reward)`` after every episode."""
+        self.episode_observers.append(callback)
+
+    # --- state ----------------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        """True when all episodes have been run."""
+        return self.episode >= self.episodes
+
+    @property
+    def paused(self) -> bool:
+        return not self._running.is_set()
+
+    def pause(self) -> None:
+        """Hold a running :meth:`run` before its next step (safe from any thread)."""
+        self._running.clear()
+
+    def resume(self) -> None:
+        self._running.set()
+
+    def stop(self) -> None:
+        """End a running :meth:`run` after its current step; ``run()`` again continues."""
+        self._stop.set()
+        self._running.set()
+
+    def set_env(self, env) -> None:
+        """Continue in another environment (e.g. the robot); the agent keeps what it learned."""
+        with self.lock:
+            self.env = env
+            self._need_reset = True
+
+    def add_episodes(self, count: int) -> None:
+        """Allow ``count`` more episodes (the dashboard's "keep going")."""
+        self.episodes += check_int("count", count, 1)
+
+    # --- running --------------------------------------------------------------------------
+
+    def step(self) -> StepRecord | None:
+        """Take one step (starting an episode if needed); ``None`` when the experiment is done."""
+        with self.lock:
+            if self.done:
+                return None
+            if self._need_reset:
+                seed = None if self._seeded else self.seed
+                state, info = self.env.reset(seed=seed)
+                self._seeded = True
+                self.agent.begin_episode(state, info)
+                self._need_reset = False
+            transition, td_error = self.agent.step(self.env)
+            self.step_in_episode += 1
+            self.total_steps += 1
+            self._episode_reward += transition.reward
+            epsilon = getattr(self.agent.policy, "epsilon", np.nan)
+            self.history.append(self.episode, transition, td_error, epsilon)
+            record = StepRecord(self.episode, self.step_in_episode, transition, td_error)
+            for callback in self.step_observers:
+                callback(self, record)
+            if transition.terminated or transition.truncated or self.step_in_episode >= self.steps:
+                self._end_episode()
+            return record
+
+    def _end_episode(self) -> None:
+        total, episode = self._episode_reward, self.episode
+        self.episode_rewards.append(total)
+        self.episode += 1
+        self.step_in_episode = 0
+        self._episode_reward = 0.0
+        self._need_reset = True
+        for callback in self.episode_observers:
+            callback(self, episode, total)
+
+    def remaining_steps(self) -> int:
+        """Steps left at most (the episodes may end earlier)."""
+        return max(0, (self.episodes - self.episode) * self.steps - self.step_in_episode)
+
+    def run(self, max_steps: int | None = None) -> History:
+        """Run until done, stopped, or ``max_steps`` more steps; returns the history.
+
+        Waits while paused. Always bounded: at most ``episodes × steps`` steps.
+        """
+        self._stop.clear()
+        budget = self.remaining_steps() if max_steps is None else min(
+            check_int("max_steps", max_steps, 0), self.remaining_steps())
+        bar = _progress_bar(budget) if self.progress else None
+        try:
+            for _ in range(budget):
+                self._running.wait()
+                if self._stop.is_set() or self.step() is None:
+                    break
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+        return self.history
+
+
+def _progress_bar(total: int):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="step")

@@ -1,0 +1,141 @@
+"""Tabular temporal-difference learners, attached to an agent as observers.
+
+Introduced in lessons 03 (Q-learning) and 06 (the others). Each learner updates
+a :class:`~crawlerlib.learning.qtable.QTable` from every transition it sees and
+returns the TD error δ. α, γ and λ are attributes validated on every
+assignment, so they may change between two steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crawlerlib._validate import check_choice, check_number
+from crawlerlib.learning.agent import Transition
+
+
+def _checked(name: str, low: float, high: float, low_open: bool = False):
+    """A property whose assignments are validated (used for α, γ, λ)."""
+    attr = "_" + name
+
+    def setter(self, value):
+        setattr(self, attr, check_number(name, value, low, high, low_open=low_open))
+
+    return property(lambda self: getattr(self, attr), setter)
+
+
+class TDLearner:
+    """Shared parts: the table, α and γ. Subclasses define :meth:`target`."""
+
+    needs_next_action = False
+    alpha = _checked("alpha", 0.0, 1.0, low_open=True)
+    gamma = _checked("gamma", 0.0, 1.0)
+
+    def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9) -> None:
+        self.Q = Q
+        self.alpha = alpha
+        self.gamma = gamma
+
+    def begin_episode(self) -> None:
+        """Nothing to reset for one-step learners."""
+
+    def target(self, t: Transition) -> float:
+        raise NotImplementedError
+
+    def td_error(self, t: Transition) -> float:
+        """δ = target − Q(s, a)."""
+        return self.target(t) - self.Q[t.state, t.action]
+
+    def observe(self, t: Transition) -> float:
+        delta = self.td_error(t)
+        self.Q[t.state, t.action] += self.alpha * delta
+        return float(delta)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(alpha={self.alpha:g}, gamma={self.gamma:g})"
+
+
+class QLearning(TDLearner):
+    """The paper's Algorithm 1: Q(s,a) ← Q(s,a) + α [r + γ max_a' Q(s',a') − Q(s,a)].
+
+    Off-policy: it learns the greedy policy's values whatever the agent does.
+    """
+
+    def target(self, t: Transition) -> float:
+        if t.terminated:
+            return t.reward
+        return t.reward + self.gamma * self.Q.max_value(t.next_state)
+
+
+class Sarsa(TDLearner):
+    """On-policy: Q(s,a) ← Q(s,a) + α [r + γ Q(s',a') − Q(s,a)], a' the action actually taken next."""
+
+    needs_next_action = True
+
+    def target(self, t: Transition) -> float:
+        if t.terminated or t.next_action is None:
+            return t.reward
+        return t.reward + self.gamma * self.Q[t.next_state, t.next_action]
+
+
+class ExpectedSarsa(TDLearner):
+    """Like SARSA, but averages over the policy's next action: r + γ Σ π(a'|s') Q(s',a')."""
+
+    def __init__(self, Q, policy, alpha: float = 0.1, gamma: float = 0.9) -> None:
+        super().__init__(Q, alpha, gamma)
+        self.policy = policy
+
+    def target(self, t: Transition) -> float:
+        if t.terminated:
+            return t.reward
+        mask = t.next_mask if t.next_mask is not None else self.Q.valid[t.next_state]
+        p = self.policy.probabilities(t.next_state, mask)
+        values = np.where(p > 0, self.Q[t.next_state], 0.0)
+        return t.reward + self.gamma * float(p @ values)
+
+
+TRACES = ("replacing", "accumulating")
+
+
+class _TraceLearner(TDLearner):
+    """Eligibility traces: every recently visited (s, a) shares in each TD error."""
+
+    needs_next_action = True
+    lam = _checked("lam", 0.0, 1.0)
+
+    def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9, lam: float = 0.8,
+                 traces: str = "replacing") -> None:
+        super().__init__(Q, alpha, gamma)
+        self.lam = lam
+        self.traces = check_choice("traces", traces, TRACES)
+        self.eligibility = np.zeros_like(Q.values)
+
+    def begin_episode(self) -> None:
+        self.eligibility[...] = 0.0
+
+    def observe(self, t: Transition) -> float:
+        delta = self.td_error(t)
+        if self.traces == "replacing":
+            self.eligibility[t.state, t.action] = 1.0
+        else:
+            self.eligibility[t.state, t.action] += 1.0
+        self.Q.values += self.alpha * delta * self.eligibility
+        self.eligibility *= self.gamma * self.lam * self._keep_traces(t)
+        return float(delta)
+
+    def _keep_traces(self, t: Transition) -> float:
+        return 1.0
+
+
+class SarsaLambda(_TraceLearner, Sarsa):
+    """SARSA(λ) with replacing or accumulating traces; λ = 0 is plain SARSA."""
+
+
+class QLambda(_TraceLearner, QLearning):
+    """Watkins's Q(λ): Q-learning with traces, cut after an exploratory (non-greedy) action."""
+
+    def _keep_traces(self, t: Transition) -> float:
+        if t.terminated or t.next_action is None:
+            return 0.0
+        values = self.Q.masked()[t.next_state]
+        return 1.0 if values[t.next_action] == values.max() else 0.0

@@ -1,0 +1,252 @@
+"""Policies: how the agent picks its next action from the action values.
+
+Introduced in lessons 00 (human trainer), 03 (ε-greedy) and 04 (decay, Softmax).
+Every policy offers only possible actions (the environment's action mask) and
+has two methods: ``select(state, mask)`` draws an action, and
+``probabilities(state, mask)`` says how likely each action is (Expected SARSA
+and the plots need this). Parameters are plain attributes checked on every
+assignment, so a slider may change them between two steps.
+
+A policy reads values through ``values.action_values(state)``, so the same
+policies work for a :class:`~crawlerlib.learning.qtable.QTable` and for the
+linear function approximators of lesson 07.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
+
+
+def _possible(mask, n: int) -> np.ndarray:
+    """The mask as bools; every action is possible when there is no mask."""
+    if mask is None:
+        return np.ones(n, dtype=bool)
+    possible = np.asarray(mask, dtype=bool)
+    if not possible.any():
+        raise ValueError("no action is possible in this state (the action mask is all zero)")
+    return possible
+
+
+def best_actions(values: np.ndarray, mask=None) -> np.ndarray:
+    """Indices of the possible actions whose value is the highest (all of them on ties)."""
+    possible = _possible(mask, len(values))
+    best = np.max(values[possible])
+    return np.flatnonzero(possible & (values == best))
+
+
+class Policy:
+    """Base class. Subclasses implement :meth:`probabilities` (and may override :meth:`select`)."""
+
+    def __init__(self, values=None, seed: int | None = None) -> None:
+        self.values = values
+        self.rng = np.random.default_rng(seed)
+
+    def select(self, state, mask=None) -> int:
+        """Draw an action for ``state`` among the possible ones."""
+        p = self.probabilities(state, mask)
+        return int(self.rng.choice(len(p), p=p))
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        """Probability of each action in ``state``."""
+        raise NotImplementedError
+
+    def after_step(self) -> None:
+        """Called once after every step (decaying policies use it)."""
+
+    def seed(self, seed: int | None) -> None:
+        """Restart the random generator."""
+        self.rng = np.random.default_rng(seed)
+
+    def _action_values(self, state) -> np.ndarray:
+        return np.asarray(self.values.action_values(state), dtype=float)
+
+
+class Greedy(Policy):
+    """Always a best action; ties are broken at random."""
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        values = self._action_values(state)
+        p = np.zeros(len(values))
+        p[best_actions(values, mask)] = 1.0
+        return p / p.sum()
+
+    def select(self, state, mask=None) -> int:
+        return int(self.rng.choice(best_actions(self._action_values(state), mask)))
+
+
+class RandomPolicy(Policy):
+    """A uniformly random possible action (needs no values)."""
+
+    def __init__(self, seed: int | None = None, n_actions: int = N_ACTIONS) -> None:
+        super().__init__(None, seed)
+        self.n_actions = n_actions
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        possible = _possible(mask, self.n_actions)
+        return possible / possible.sum()
+
+
+DECAYS = ("constant", "exponential", "linear")
+
+
+class EpsilonGreedy(Policy):
+    """With probability ε a random possible action, otherwise a best one.
+
+    Args:
+        values: the Q-table (anything with ``action_values(state)``).
+        epsilon: the exploration rate in [0, 1].
+        decay: ``"constant"``; ``"exponential"`` (ε shrinks by the fraction
+            ``decay_rate`` every step: ε ← ε · (1 − decay_rate)); or ``"linear"``
+            (ε falls by ``(epsilon − min_epsilon) / decay_steps`` each step).
+        decay_rate: the fraction lost per step for exponential decay, in [0, 1).
+        decay_steps: steps to reach ``min_epsilon`` for linear decay.
+        min_epsilon: ε never decays below this.
+        seed: seed of the policy's random generator.
+    """
+
+    def __init__(self, values, epsilon: float = 0.1, *, decay: str = "constant",
+                 decay_rate: float = 0.01, decay_steps: int = 1000,
+                 min_epsilon: float = 0.0, seed: int | None = None) -> None:
+        super().__init__(values, seed)
+        self.epsilon = epsilon
+        self.decay = decay
+        self.decay_rate = decay_rate
+        self.decay_steps = decay_steps
+        self.min_epsilon = min_epsilon
+        self._linear_from = self.epsilon
+
+    epsilon = property(lambda self: self._epsilon,
+                       lambda self, v: setattr(self, "_epsilon", check_number("epsilon", v, 0, 1)))
+    min_epsilon = property(
+        lambda self: self._min_epsilon,
+        lambda self, v: setattr(self, "_min_epsilon", check_number("min_epsilon", v, 0, 1)))
+    decay_rate = property(
+        lambda self: self._decay_rate,
+        lambda self, v: setattr(self, "_decay_rate",
+                                check_number("decay_rate", v, 0, 1, high_open=True)))
+    decay_steps = property(
+        lambda self: self._decay_steps,
+        lambda self, v: setattr(self, "_decay_steps", check_int("decay_steps", v, 1)))
+
+    @property
+    def decay(self) -> str:
+        return self._decay
+
+    @decay.setter
+    def decay(self, value: str) -> None:
+        self._decay = check_choice("decay", value, DECAYS)
+        self._linear_from = getattr(self, "_epsilon", 0.0)
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        values = self._action_values(state)
+        possible = _possible(mask, len(values))
+        p = self.epsilon * possible / possible.sum()
+        best = best_actions(values, mask)
+        p[best] += (1.0 - self.epsilon) / len(best)
+        return p
+
+    def select(self, state, mask=None) -> int:
+        values = self._action_values(state)
+        if self.rng.random() < self.epsilon:
+            return int(self.rng.choice(np.flatnonzero(_possible(mask, len(values)))))
+        return int(self.rng.choice(best_actions(values, mask)))
+
+    def after_step(self) -> None:
+        if self.decay == "exponential":
+            self.epsilon = max(self.min_epsilon, self.epsilon * (1.0 - self.decay_rate))
+        elif self.decay == "linear":
+            step = (self._linear_from - self.min_epsilon) / self.decay_steps
+            self.epsilon = max(self.min_epsilon, self.epsilon - step)
+
+    def __repr__(self) -> str:
+        return f"EpsilonGreedy(epsilon={self.epsilon:g}, decay={self.decay!r})"
+
+
+class Softmax(Policy):
+    """Boltzmann exploration: P(a) ∝ exp(Q(s, a) / temperature).
+
+    A high temperature is nearly random; a low one nearly greedy.
+    """
+
+    def __init__(self, values, temperature: float = 1.0, seed: int | None = None) -> None:
+        super().__init__(values, seed)
+        self.temperature = temperature
+
+    temperature = property(
+        lambda self: self._temperature,
+        lambda self, v: setattr(self, "_temperature",
+                                check_number("temperature", v, 0, None, low_open=True)))
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        values = self._action_values(state)
+        possible = _possible(mask, len(values))
+        scaled = np.where(possible, values / self.temperature, -np.inf)
+        weights = np.exp(scaled - scaled[possible].max())
+        return weights / weights.sum()
+
+    def __repr__(self) -> str:
+        return f"Softmax(temperature={self.temperature:g})"
+
+
+GREEDY = "greedy"
+
+
+class HumanTrainer(Policy):
+    """The next action comes from a person: a queue filled by buttons or by code.
+
+    ``push(Action.RIGHT)`` queues a move; ``push("greedy")`` queues "whatever the
+    Q-table thinks best". When the queue is empty, the ``fallback`` policy
+    chooses (``None``: :meth:`select` raises ``LookupError``, so an experiment
+    waits for the person instead of guessing).
+    """
+
+    def __init__(self, values=None, fallback: Policy | None = None,
+                 seed: int | None = None) -> None:
+        super().__init__(values, seed)
+        self.fallback = fallback
+        self.queue: deque = deque()
+
+    def push(self, action) -> None:
+        """Queue an action (0–3, an ``Action``, its name, or ``"greedy"``)."""
+        if isinstance(action, str) and action.lower() == GREEDY:
+            self.queue.append(GREEDY)
+            return
+        if isinstance(action, str):
+            if action.upper() not in Action.__members__:
+                raise ValueError(f"action must be UP, DOWN, LEFT, RIGHT or 'greedy', got {action!r}")
+            action = Action[action.upper()]
+        self.queue.append(check_action(action))
+
+    def clear(self) -> None:
+        self.queue.clear()
+
+    @property
+    def waiting(self) -> int:
+        """How many actions are queued."""
+        return len(self.queue)
+
+    def select(self, state, mask=None) -> int:
+        if not self.queue:
+            if self.fallback is None:
+                raise LookupError("the human trainer has no action queued: push one first")
+            return self.fallback.select(state, mask)
+        choice = self.queue.popleft()
+        if choice == GREEDY:
+            if self.values is None:
+                raise ValueError("'greedy' needs the trainer to know the Q-table: HumanTrainer(Q)")
+            return int(self.rng.choice(best_actions(self._action_values(state), mask)))
+        return int(choice)
+
+    def probabilities(self, state, mask=None) -> np.ndarray:
+        if self.queue and self.queue[0] != GREEDY:
+            p = np.zeros(N_ACTIONS)
+            p[self.queue[0]] = 1.0
+            return p
+        if self.queue or self.fallback is None:
+            return Greedy(self.values).probabilities(state, mask)
+        return self.fallback.probabilities(state, mask)

@@ -1,0 +1,141 @@
+"""The Q-table: one value per (state, action), backed by a numpy array.
+
+Introduced in lesson 03. ``Q[s]`` is the row of four action values of state
+``s``, ``Q[s, a]`` one value. The table remembers which actions are possible in
+each state (from the environment), so greedy choices never pick an impossible
+move, and it saves to a small versioned ``.npz`` file that any numpy can read
+(no pickle), written atomically so a crash never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from crawlerlib._files import atomic_write_bytes
+from crawlerlib._validate import check_number
+from crawlerlib.worlds.actions import N_ACTIONS
+
+FORMAT = "crawlerlib.qtable"
+VERSION = 1
+
+
+class QTableFileError(ValueError):
+    """A Q-table file that is corrupt, of another format, or for another world."""
+
+
+class QTable:
+    """Action values ``Q(s, a)`` for a grid-shaped environment.
+
+    Args:
+        env: the environment (GridWorld, CrawlerSim, CrawlerRobot, ...): gives the
+            grid size, the labels and the possible actions.
+        initial: the starting value of every entry; a high value ("optimistic
+            initial values") makes the agent try every action.
+    """
+
+    def __init__(self, env, initial: float = 0.0) -> None:
+        self.rows, self.cols = int(env.rows), int(env.cols)
+        self.n_states = self.rows * self.cols
+        self.valid = np.array(env.valid, dtype=bool).reshape(self.n_states, N_ACTIONS)
+        self.initial = check_number("initial", initial)
+        self.values = np.full((self.n_states, N_ACTIONS), self.initial)
+
+    # --- values ---------------------------------------------------------------------------
+
+    def __getitem__(self, key):
+        return self.values[key]
+
+    def __setitem__(self, key, value) -> None:
+        self.values[key] = value
+
+    def action_values(self, state: int) -> np.ndarray:
+        """The four values of ``state`` (a view; impossible actions included)."""
+        return self.values[state]
+
+    def max_value(self, state: int) -> float:
+        """``max_a Q(state, a)`` over the possible actions (0 if none are possible)."""
+        possible = self.valid[state]
+        return float(self.values[state][possible].max()) if possible.any() else 0.0
+
+    def masked(self) -> np.ndarray:
+        """A copy with ``-inf`` for impossible actions."""
+        return np.where(self.valid, self.values, -np.inf)
+
+    def greedy_actions(self) -> np.ndarray:
+        """The greedy action of every state (lowest index on ties), shape ``(S,)``."""
+        return self.masked().argmax(axis=1)
+
+    def reset(self, initial: float | None = None) -> None:
+        """Forget everything learned: every entry back to ``initial``."""
+        if initial is not None:
+            self.initial = check_number("initial", initial)
+        self.values[...] = self.initial
+
+    def copy(self) -> QTable:
+        twin = object.__new__(QTable)
+        twin.rows, twin.cols, twin.n_states = self.rows, self.cols, self.n_states
+        twin.valid, twin.initial, twin.values = self.valid.copy(), self.initial, self.values.copy()
+        return twin
+
+    # --- files ----------------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the table to ``path`` (``.npz``), atomically."""
+        header = {"format": FORMAT, "version": VERSION, "rows": self.rows, "cols": self.cols,
+                  "initial": self.initial}
+        buffer = io.BytesIO()
+        np.savez(buffer, header=np.array(json.dumps(header)), values=self.values,
+                 valid=self.valid)
+        return atomic_write_bytes(path, buffer.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, env=None) -> QTable:
+        """Read a table saved by :meth:`save`.
+
+        Args:
+            path: the file.
+            env: if given, the table must be for a world of the same shape.
+
+        Raises:
+            FileNotFoundError: no such file.
+            QTableFileError: the file is corrupt, not a Q-table, of a newer
+                version, or for a world of another size.
+        """
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                header = json.loads(str(data["header"]))
+                values = np.array(data["values"], dtype=float)
+                valid = np.array(data["valid"], dtype=bool)
+        except FileNotFoundError:
+            raise
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as error:
+            raise QTableFileError(f"{path} is not a readable Q-table file ({error})") from None
+        if not isinstance(header, dict) or header.get("format") != FORMAT:
+            raise QTableFileError(f"{path} is not a crawlerlib Q-table file")
+        if header.get("version") != VERSION:
+            raise QTableFileError(f"{path} has Q-table format version {header.get('version')!r};"
+                                  f" this crawlerlib reads version {VERSION}")
+        rows, cols = header.get("rows"), header.get("cols")
+        shape = (rows * cols, N_ACTIONS) if isinstance(rows, int) and isinstance(cols, int) else None
+        if shape is None or values.shape != shape or valid.shape != shape:
+            raise QTableFileError(f"{path} is damaged: its arrays do not match its {rows} × {cols} grid")
+        if not np.all(np.isfinite(values)):
+            raise QTableFileError(f"{path} is damaged: it holds values that are not finite")
+        if env is not None and (env.rows, env.cols) != (rows, cols):
+            raise QTableFileError(f"{path} holds a Q-table for a {rows} × {cols} world, "
+                                  f"but this environment is {env.rows} × {env.cols}")
+        table = object.__new__(cls)
+        table.rows, table.cols, table.n_states = rows, cols, rows * cols
+        table.initial = float(header.get("initial", 0.0))
+        table.values, table.valid = values, valid
+        return table
+
+    def __repr__(self) -> str:
+        return f"QTable({self.rows} × {self.cols}, initial={self.initial:g})"

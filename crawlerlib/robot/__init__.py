@@ -1,0 +1,1 @@
+"""The robot: the serial protocol (pure bytes), the driver, the robot environment, a virtual robot."""

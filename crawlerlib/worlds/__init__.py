@@ -1,0 +1,1 @@
+"""Worlds: grid worlds and the crawler, their model tables and their samplers."""

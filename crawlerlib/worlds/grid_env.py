@@ -1,0 +1,172 @@
+"""The shared base of every grid-shaped environment: GridWorld, CrawlerSim, CrawlerRobot.
+
+A state is a cell ``(row, col)`` numbered ``row * cols + col``; an action moves
+one joint by one position (see :mod:`crawlerlib.worlds.actions`). The base class
+knows which moves are possible (borders and walls), hands out the action mask,
+and implements Gymnasium's ``reset``/``step`` around one method that subclasses
+provide, :meth:`GridEnv._move`, which says what a possible move yields.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from crawlerlib._validate import check_int
+from crawlerlib.worlds.actions import ACTION_ARROWS, ACTION_DELTAS, N_ACTIONS, Action, check_action
+from crawlerlib.worlds.labels import cell_label, parse_cell
+
+
+class GridEnv(gym.Env):
+    """A Gymnasium environment on a ``rows × cols`` grid with the four joint moves.
+
+    An action that is not possible (a joint at its limit, or a wall) leaves the
+    state unchanged with reward 0 and ``info["invalid_action"] = True``, so
+    random agents and Gymnasium's checker work; learners use
+    ``info["action_mask"]`` to offer only possible actions.
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 10}
+
+    def __init__(
+        self,
+        rows: int,
+        cols: int,
+        *,
+        walls: np.ndarray | None = None,
+        start: object = (0, 0),
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.rows = check_int("rows", rows, 1, 1000)
+        self.cols = check_int("cols", cols, 1, 1000)
+        if self.rows * self.cols < 2:
+            raise ValueError(f"a grid needs at least 2 cells, got {rows} × {cols}")
+        self.n_states = self.rows * self.cols
+        self.walls = np.zeros((self.rows, self.cols, N_ACTIONS), dtype=bool)
+        if walls is not None:
+            walls = np.asarray(walls, dtype=bool)
+            if walls.shape != self.walls.shape:
+                raise ValueError(f"walls must have shape {self.walls.shape}, got {walls.shape}")
+            self.walls[...] = walls
+        self.start = parse_cell(start, self.rows, self.cols)
+        if max_steps is not None:
+            max_steps = check_int("max_steps", max_steps, 1)
+        self.max_steps = max_steps
+        if render_mode not in (None, "ansi"):
+            raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self.observation_space = gym.spaces.Discrete(self.n_states)
+        self.state = self.state_index(self.start)
+        self.steps = 0
+        self._update_moves()
+
+    # --- cells, labels and possible moves -------------------------------------------------
+
+    def state_index(self, cell: object) -> int:
+        """The state number of a cell given as ``"A3"``, ``(row, col)`` or an index."""
+        row, col = parse_cell(cell, self.rows, self.cols)
+        return row * self.cols + col
+
+    def cell(self, state: int) -> tuple[int, int]:
+        """``(row, col)`` of a state number."""
+        return divmod(int(state), self.cols)
+
+    def label(self, state: int) -> str:
+        """The editor label of a state, e.g. ``"A3"``."""
+        return cell_label(*self.cell(state))
+
+    @property
+    def labels(self) -> list[str]:
+        """Labels of all states, in state order."""
+        return [self.label(s) for s in range(self.n_states)]
+
+    def _update_moves(self) -> None:
+        """Recompute ``valid`` (S × 4) and ``successor`` (S × 4) from borders and walls.
+
+        Call after changing ``walls``.
+        """
+        rows, cols = np.divmod(np.arange(self.n_states), self.cols)
+        to_row = rows[:, None] + ACTION_DELTAS[:, 0]
+        to_col = cols[:, None] + ACTION_DELTAS[:, 1]
+        inside = (to_row >= 0) & (to_row < self.rows) & (to_col >= 0) & (to_col < self.cols)
+        self.valid = inside & ~self.walls.reshape(self.n_states, N_ACTIONS)
+        target = np.where(self.valid, to_row * self.cols + to_col, np.arange(self.n_states)[:, None])
+        self.successor = target.astype(np.int64)
+
+    def valid_actions(self, state: int | None = None) -> list[Action]:
+        """The actions possible in ``state`` (default: the current state)."""
+        s = self.state if state is None else self.state_index(state)
+        return [Action(a) for a in np.flatnonzero(self.valid[s])]
+
+    def action_mask(self, state: int | None = None) -> np.ndarray:
+        """1 for each possible action, 0 otherwise (int8, Gymnasium's convention)."""
+        s = self.state if state is None else self.state_index(state)
+        return self.valid[s].astype(np.int8)
+
+    # --- Gymnasium API --------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode in the start cell (or ``options["start"]``)."""
+        super().reset(seed=seed)
+        self._on_seed(seed)
+        start = (options or {}).get("start", self.start)
+        self.state = self._start_state(start)
+        self.steps = 0
+        return self.state, self._info(invalid=False)
+
+    def step(self, action):
+        """Move one joint; returns ``(obs, reward, terminated, truncated, info)``."""
+        a = check_action(action)
+        s = self.state
+        if self.valid[s, a]:
+            next_state, reward, terminated, extra = self._move(s, a)
+        else:
+            next_state, reward, terminated, extra = s, 0.0, False, {}
+        self.state = int(next_state)
+        self.steps += 1
+        truncated = self.max_steps is not None and self.steps >= self.max_steps and not terminated
+        info = self._info(invalid=not self.valid[s, a])
+        info.update(extra)
+        if self.render_mode == "ansi":
+            self.render()
+        return self.state, float(reward), bool(terminated), bool(truncated), info
+
+    def _info(self, invalid: bool) -> dict[str, Any]:
+        return {
+            "action_mask": self.action_mask(self.state),
+            "invalid_action": bool(invalid),
+            "label": self.label(self.state),
+        }
+
+    def render(self) -> str | None:
+        """Text picture of the grid with the current cell marked ``@``."""
+        if self.render_mode != "ansi":
+            return None
+        row, col = self.cell(self.state)
+        header = "   " + " ".join(f"{chr(65 + c) if c < 26 else '?':>1}" for c in range(self.cols))
+        lines = [header]
+        for r in range(self.rows):
+            marks = ["@" if (r, c) == (row, col) else "." for c in range(self.cols)]
+            lines.append(f"{r:>2} " + " ".join(marks))
+        return "\n".join(lines) + "\n"
+
+    # --- what subclasses provide ----------------------------------------------------------
+
+    def _start_state(self, start: object) -> int:
+        """The state an episode starts in; a robot overrides this to ask the hardware."""
+        return self.state_index(start)
+
+    def _on_seed(self, seed: int | None) -> None:
+        """Hook for subclasses that keep their own random generators."""
+
+    def _move(self, state: int, action: int) -> tuple[int, float, bool, dict]:
+        """Carry out a possible move: ``(next_state, reward, terminated, extra_info)``."""
+        raise NotImplementedError
+
+    def arrow(self, action: int) -> str:
+        """The arrow drawn for an action."""
+        return ACTION_ARROWS[action]

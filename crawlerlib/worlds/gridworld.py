@@ -1,0 +1,200 @@
+"""A grid world with a reward for every (cell, action): the editor's model of a robot.
+
+This is the world students model in the reward editor (lesson 01) and plan on
+with value iteration (lesson 02). Loading, saving and the Teachingbox
+``.gridworld`` format live in :mod:`crawlerlib.worlds.gridworld_files`.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+import numpy as np
+
+from crawlerlib._validate import check_number
+from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
+from crawlerlib.worlds.grid_env import GridEnv
+from crawlerlib.worlds.labels import parse_cell
+from crawlerlib.worlds.model import TabularModel
+
+
+class GridWorld(GridEnv):
+    """A ``rows × cols`` grid with per-(cell, action) rewards, walls and terminal cells.
+
+    Description:
+        Each cell is a pose of the robot's two joints; each action moves one joint
+        by one position. The reward of moving from a cell in a direction is a
+        number you choose (or one measured on a robot). Walls block a side of a
+        cell; entering a terminal cell ends the episode. With ``slip > 0`` the
+        world is stochastic: with that probability the move goes in a random
+        possible direction instead of the chosen one.
+
+    Action Space:
+        ``Discrete(4)``: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``.
+
+    Observation Space:
+        ``Discrete(rows * cols)``: state ``row * cols + col``.
+
+    Reward:
+        ``rewards[row, col, action]`` of the move actually made; 0 for a move
+        that is not possible (``info["invalid_action"]``).
+
+    Episode End:
+        Terminated on entering a terminal cell; truncated after ``max_steps``.
+
+    Arguments:
+        rows, cols: grid size (the crawler: 5 × 5).
+        rewards: array ``(rows, cols, 4)``, default all zero.
+        walls: bool array ``(rows, cols, 4)``: a wall on that side of the cell.
+        terminals: cells (``"E4"``, ``(row, col)`` or index) that end an episode.
+        start: the start cell, default ``"A0"``.
+        slip: probability in ``[0, 1]`` that a move goes in a random possible direction.
+        max_steps: episode length limit (``None`` for no limit).
+        render_mode: ``None`` or ``"ansi"``.
+    """
+
+    def __init__(
+        self,
+        rows: int,
+        cols: int,
+        rewards: np.ndarray | None = None,
+        *,
+        walls: np.ndarray | None = None,
+        terminals: Iterable[object] = (),
+        start: object = (0, 0),
+        slip: float = 0.0,
+        max_steps: int | None = 100,
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__(rows, cols, walls=walls, start=start, max_steps=max_steps,
+                         render_mode=render_mode)
+        self.rewards = np.zeros((self.rows, self.cols, N_ACTIONS))
+        if rewards is not None:
+            rewards = np.asarray(rewards, dtype=float)
+            if rewards.shape != self.rewards.shape:
+                raise ValueError(f"rewards must have shape {self.rewards.shape}, got {rewards.shape}")
+            if not np.all(np.isfinite(rewards)):
+                raise ValueError("rewards must be finite numbers (no NaN or infinity)")
+            self.rewards[...] = rewards
+        self.terminal = np.zeros((self.rows, self.cols), dtype=bool)
+        for cell in terminals:
+            self.terminal[parse_cell(cell, self.rows, self.cols)] = True
+        self.slip = check_number("slip", slip, 0.0, 1.0)
+
+    # --- editing --------------------------------------------------------------------------
+
+    def set_reward(self, cell: object, action: int | str, reward: float) -> None:
+        """Set the reward of moving from ``cell`` in direction ``action`` (``"UP"`` or 0)."""
+        row, col = parse_cell(cell, self.rows, self.cols)
+        self.rewards[row, col, _action(action)] = check_number("reward", reward)
+
+    def set_wall(self, cell: object, action: int | str, wall: bool = True,
+                 both_sides: bool = True) -> None:
+        """Put (or remove) a wall on one side of a cell, and by default on the neighbour's side."""
+        row, col = parse_cell(cell, self.rows, self.cols)
+        a = _action(action)
+        self.walls[row, col, a] = wall
+        if both_sides:
+            neighbour = self._neighbour(row, col, a)
+            if neighbour is not None:
+                self.walls[neighbour + (_OPPOSITE[a],)] = wall
+        self._update_moves()
+
+    def set_terminal(self, cell: object, terminal: bool = True) -> None:
+        """Mark (or unmark) a cell as terminal."""
+        self.terminal[parse_cell(cell, self.rows, self.cols)] = terminal
+
+    def set_start(self, cell: object) -> None:
+        """Choose the start cell."""
+        self.start = parse_cell(cell, self.rows, self.cols)
+
+    def _neighbour(self, row: int, col: int, action: int) -> tuple[int, int] | None:
+        dr, dc = ((-1, 0), (1, 0), (0, -1), (0, 1))[action]
+        r, c = row + dr, col + dc
+        return (r, c) if 0 <= r < self.rows and 0 <= c < self.cols else None
+
+    def copy(self) -> GridWorld:
+        """An independent copy (same rewards, walls, flags and settings)."""
+        return GridWorld(self.rows, self.cols, self.rewards.copy(), walls=self.walls.copy(),
+                         terminals=[tuple(c) for c in np.argwhere(self.terminal)],
+                         start=self.start, slip=self.slip, max_steps=self.max_steps,
+                         render_mode=self.render_mode)
+
+    # --- the model, for planning ----------------------------------------------------------
+
+    def model(self) -> TabularModel:
+        """Expected rewards and transition outcomes for value iteration."""
+        n = self.n_states
+        reward_of_move = np.where(self.valid, self.rewards.reshape(n, N_ACTIONS), 0.0)
+        terminal = self.terminal.reshape(n).copy()
+        if self.slip == 0.0:
+            next_states = self.successor[:, :, None]
+            probs = np.ones((n, N_ACTIONS, 1))
+        else:
+            # Outcome k = "the move went in direction k": intended with 1 - slip,
+            # and each possible direction with slip / (number of possible directions).
+            counts = np.maximum(self.valid.sum(axis=1, keepdims=True), 1)
+            spread = self.slip * self.valid / counts
+            probs = np.repeat(spread[:, None, :], N_ACTIONS, axis=1)
+            probs = probs + (1 - self.slip) * np.eye(N_ACTIONS)[None]
+            probs = np.where(self.valid[:, :, None], probs, np.eye(N_ACTIONS)[None])
+            next_states = np.repeat(self.successor[:, None, :], N_ACTIONS, axis=1)
+        expected = (probs * reward_of_move[:, None, :]).sum(-1) if self.slip else reward_of_move
+        return TabularModel(next_states=next_states, probs=probs, rewards=expected,
+                            valid=self.valid.copy(), terminal=terminal)
+
+    def to_gridworld(self) -> GridWorld:
+        """A grid world is its own model (here for symmetry with CrawlerSim)."""
+        return self.copy()
+
+    # --- sampling -------------------------------------------------------------------------
+
+    def _move(self, state: int, action: int):
+        done = action
+        if self.slip and self.np_random.random() < self.slip:
+            done = int(self.np_random.choice(np.flatnonzero(self.valid[state])))
+        next_state = int(self.successor[state, done])
+        reward = float(self.rewards.reshape(self.n_states, N_ACTIONS)[state, done])
+        terminated = bool(self.terminal.reshape(self.n_states)[next_state])
+        return next_state, reward, terminated, {"executed_action": done}
+
+    def sample_batch(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator):
+        """Vectorised ``step`` for many independent copies (used by ``batch_run``).
+
+        Args:
+            states, actions: int arrays of the same shape; actions must be possible.
+            rng: the generator for slips.
+
+        Returns:
+            ``(next_states, rewards, terminated)`` arrays of that shape.
+        """
+        done = actions
+        if self.slip:
+            slipped = rng.random(states.shape) < self.slip
+            valid = self.valid[states]
+            choice = (rng.random(states.shape)[..., None] * valid.sum(-1, keepdims=True)).astype(int)
+            random_action = (np.cumsum(valid, axis=-1) > choice).argmax(axis=-1)
+            done = np.where(slipped, random_action, actions)
+        flat = self.rewards.reshape(self.n_states, N_ACTIONS)
+        next_states = self.successor[states, done]
+        return next_states, flat[states, done], self.terminal.reshape(-1)[next_states]
+
+    @property
+    def expected_rewards(self) -> np.ndarray:
+        """Rewards as ``(S, 4)``, for learners and plots."""
+        return self.rewards.reshape(self.n_states, N_ACTIONS)
+
+    def __repr__(self) -> str:
+        return f"GridWorld({self.rows}, {self.cols}, slip={self.slip:g})"
+
+
+_OPPOSITE = (Action.DOWN, Action.UP, Action.RIGHT, Action.LEFT)
+
+
+def _action(action: int | str) -> int:
+    if isinstance(action, str):
+        try:
+            return int(Action[action.strip().upper()])
+        except KeyError:
+            raise ValueError(f"action must be UP, DOWN, LEFT or RIGHT, got {action!r}") from None
+    return check_action(action)
