@@ -15,8 +15,10 @@ from __future__ import annotations
 import importlib
 
 from crawlerlib.learning.agent import Agent, Transition
+from crawlerlib.learning.evaluation import Gait, GaitTracker, best_gait, greedy_cycle, steps_to_hold
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import ExpectedSarsa, QLambda, QLearning, Sarsa, SarsaLambda
+from crawlerlib.learning.planning import Sweep, value_iteration, value_iteration_sweeps
 from crawlerlib.learning.policies import (
     EpsilonGreedy,
     Greedy,

@@ -7,7 +7,7 @@ with value iteration (lesson 02). Loading, saving and the Teachingbox
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
