@@ -63,7 +63,7 @@ class History:
         """Let learners learn from these steps as if they had watched them (e.g. a
         human trainer's demonstration). Returns the number of steps replayed."""
         count, episode = 0, None
-        for t, ep in zip(self.transitions(), self.episode):
+        for t, ep in zip(self.transitions(), self.episode, strict=True):
             for learner in learners:
                 if ep != episode and hasattr(learner, "begin_episode"):
                     learner.begin_episode()
