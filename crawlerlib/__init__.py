@@ -30,8 +30,10 @@ from crawlerlib.learning.policies import (
 from crawlerlib.learning.qtable import QTable, QTableFileError
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
+from crawlerlib.worlds.gridworld_files import GridWorldFileError, load_gridworld, save_gridworld
 from crawlerlib.worlds.labels import cell_label, parse_cell
 from crawlerlib.worlds.model import TabularModel
+from crawlerlib.worlds.recorded import recorded_robot
 
 __version__ = "0.1.0"
 

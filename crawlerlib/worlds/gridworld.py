@@ -143,6 +143,19 @@ class GridWorld(GridEnv):
         return TabularModel(next_states=next_states, probs=probs, rewards=expected,
                             valid=self.valid.copy(), terminal=terminal)
 
+    def save(self, path) -> None:
+        """Save as JSON, or as Teachingbox XML when ``path`` ends in ``.gridworld``."""
+        from crawlerlib.worlds.gridworld_files import save_gridworld
+
+        save_gridworld(self, path)
+
+    @classmethod
+    def load(cls, path) -> GridWorld:
+        """Load a world saved by :meth:`save` or by the Teachingbox editor."""
+        from crawlerlib.worlds.gridworld_files import load_gridworld
+
+        return load_gridworld(path)
+
     def to_gridworld(self) -> GridWorld:
         """A grid world is its own model (here for symmetry with CrawlerSim)."""
         return self.copy()

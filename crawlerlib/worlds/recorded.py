@@ -1,0 +1,29 @@
+"""The reward model recorded from the paper's hardware robot (lessons 01 and 02).
+
+The table is what the Teachingbox grid-world editor showed after the real
+robot had tried every move (the paper's Fig. 5), in encoder ticks. Its best
+gait is A3 → B3 → B4 → A4 at 5.75 ticks per action.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+from crawlerlib._validate import check_number
+from crawlerlib.worlds.gridworld import GridWorld
+from crawlerlib.worlds.gridworld_files import from_json
+
+
+def recorded_robot(slip: float = 0.0, max_steps: int | None = None) -> GridWorld:
+    """The recorded robot as a 5 × 5 GridWorld (a fresh copy each call).
+
+    Args:
+        slip: make it stochastic (see :class:`GridWorld`); the recording is deterministic.
+        max_steps: episode length limit (the crawler is a continuing task: ``None``).
+    """
+    text = resources.files("crawlerlib.data").joinpath("recorded_robot.json").read_text("utf-8")
+    world = from_json(text)
+    world.slip = check_number("slip", slip, 0.0, 1.0)
+    world.max_steps = max_steps
+    world.start = (0, 0)
+    return world
