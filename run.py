@@ -1,0 +1,67 @@
+"""Set up crawlerlib and open the lessons, or run every test — on Linux, macOS and Windows.
+
+    python run.py lessons    # install into .venv, then open the lessons in JupyterLab
+    python run.py test       # install into .venv, then run the whole test suite
+
+Everything is installed from environment.txt into a virtual environment in
+``.venv`` beside this file (the first run takes a few minutes; later runs only
+re-install when environment.txt or pyproject.toml changed). Extra arguments
+after ``test`` go to pytest, e.g. ``python run.py test tests/learning -x``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+STAMP = VENV / ".crawlerlib-installed"
+
+#: The whole suite: the library's tests, then every lesson under nbval.
+TEST_ARGS = ["-p", "no:cacheprovider", "tests", "notebooks", "--nbval",
+             "--nbval-current-env", "--nbval-sanitize-with", "notebooks/sanitize.cfg"]
+
+
+def venv_python() -> Path:
+    scripts = "Scripts" if os.name == "nt" else "bin"
+    return VENV / scripts / ("python.exe" if os.name == "nt" else "python")
+
+
+def install() -> Path:
+    """Create .venv and install environment.txt into it, unless that is already done."""
+    if sys.version_info < (3, 10):
+        sys.exit(f"crawlerlib needs Python 3.10 or newer; this is {sys.version.split()[0]}")
+    wanted = hashlib.sha256(b"".join((ROOT / name).read_bytes()
+                                     for name in ("environment.txt", "pyproject.toml"))).hexdigest()
+    python = venv_python()
+    if python.exists() and STAMP.exists() and STAMP.read_text().strip() == wanted:
+        return python
+    if not python.exists():
+        print(f"Creating a virtual environment in {VENV} ...", flush=True)
+        venv.EnvBuilder(with_pip=True).create(VENV)
+    print("Installing the lessons' packages from environment.txt (a few minutes the first time) ...",
+          flush=True)
+    subprocess.run([python, "-m", "pip", "install", "--disable-pip-version-check", "-q",
+                    "-r", "environment.txt"], cwd=ROOT, check=True)
+    STAMP.write_text(wanted)
+    return python
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] not in ("lessons", "test"):
+        print(__doc__)
+        return 2
+    python = install()
+    if argv[0] == "lessons":
+        return subprocess.call([python, "-m", "jupyter", "lab", "notebooks/00_meet_the_crawler.ipynb"],
+                               cwd=ROOT)
+    return subprocess.call([python, "-m", "pytest", *TEST_ARGS, *argv[1:]], cwd=ROOT)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
