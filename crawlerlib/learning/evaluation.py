@@ -52,7 +52,8 @@ def greedy_cycle(Q, world, start=None) -> Gait:
     Args:
         Q: a QTable or an array ``(S, 4)``.
         world: a GridWorld or CrawlerSim (its expected reward table is used).
-        start: the first cell (default: the world's start cell).
+        start: the first cell (default: the cell the world or robot is in now,
+            because that is where the greedy policy would walk from).
 
     Returns:
         A :class:`Gait`: the cells of the cycle the greedy walk ends in and the
@@ -62,7 +63,9 @@ def greedy_cycle(Q, world, start=None) -> Gait:
     successor, rewards, valid, terminal, labels, grid = _world_parts(world)
     values = np.where(valid, _values_of(Q), -np.inf)
     greedy = values.argmax(axis=1)
-    s = grid.state_index(grid.start if start is None else start)
+    if start is None:
+        start = getattr(world, "state", grid.start)
+    s = grid.state_index(start)
     seen: dict[int, int] = {}
     path: list[int] = []
     while s not in seen and not terminal[s] and valid[s].any():
@@ -172,7 +175,8 @@ class GaitTracker:
         self.series: list[float] = []
 
     def __call__(self, experiment, record) -> None:
-        self.series.append(greedy_cycle(self.Q, self.world).reward_per_step)
+        gait = greedy_cycle(self.Q, self.world, start=record.transition.next_state)
+        self.series.append(gait.reward_per_step)
 
     def steps_to_best(self, tol: float = 1e-9) -> int | None:
         return steps_to_hold(self.series, self.best.reward_per_step, tol)

@@ -77,12 +77,12 @@ class GridEnv(gym.Env):
 
     def label(self, state: int) -> str:
         """The editor label of a state, e.g. ``"A3"``."""
-        return cell_label(*self.cell(state))
+        return self._labels[int(state)]
 
     @property
     def labels(self) -> list[str]:
         """Labels of all states, in state order."""
-        return [self.label(s) for s in range(self.n_states)]
+        return list(self._labels)
 
     def _update_moves(self) -> None:
         """Recompute ``valid`` (S × 4) and ``successor`` (S × 4) from borders and walls.
@@ -96,6 +96,8 @@ class GridEnv(gym.Env):
         self.valid = inside & ~self.walls.reshape(self.n_states, N_ACTIONS)
         target = np.where(self.valid, to_row * self.cols + to_col, np.arange(self.n_states)[:, None])
         self.successor = target.astype(np.int64)
+        self._masks = self.valid.astype(np.int8)
+        self._labels = [cell_label(*divmod(s, self.cols)) for s in range(self.n_states)]
 
     def valid_actions(self, state: int | None = None) -> list[Action]:
         """The actions possible in ``state`` (default: the current state)."""
@@ -105,7 +107,7 @@ class GridEnv(gym.Env):
     def action_mask(self, state: int | None = None) -> np.ndarray:
         """1 for each possible action, 0 otherwise (int8, Gymnasium's convention)."""
         s = self.state if state is None else self.state_index(state)
-        return self.valid[s].astype(np.int8)
+        return self._masks[s].copy()
 
     # --- Gymnasium API --------------------------------------------------------------------
 
@@ -137,9 +139,9 @@ class GridEnv(gym.Env):
 
     def _info(self, invalid: bool) -> dict[str, Any]:
         return {
-            "action_mask": self.action_mask(self.state),
+            "action_mask": self._masks[self.state].copy(),
             "invalid_action": bool(invalid),
-            "label": self.label(self.state),
+            "label": self._labels[self.state],
         }
 
     def render(self) -> str | None:
