@@ -1,0 +1,99 @@
+"""Checkpoints: nothing learned is lost when a long run on the robot fails.
+
+A run on the hardware can end any time: a battery runs flat, the radio drops
+out, a cable is pulled. A :class:`Checkpoint` saves the Q-table every ``every``
+steps and once more when the run ends, error or not, so at most the step that
+failed is lost. :func:`resume_qtable` picks the saved table up again::
+
+    Q = cl.resume_qtable("robot_q.npz", robot)        # the saved table, or a fresh one
+    ...                                               # agent, learner, experiment with Q
+    checkpoint = cl.Checkpoint(Q, "robot_q.npz", every=10)
+    checkpoint.run(experiment)                        # saves every 10 steps and at the end
+
+Files are written atomically (:meth:`QTable.save`): a crash during a save
+leaves the previous checkpoint intact, never half a file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from crawlerlib._validate import check_int
+from crawlerlib.learning.qtable import QTable
+
+
+class Checkpoint:
+    """A step observer that saves a Q-table every ``every`` steps and when a run ends.
+
+    Args:
+        Q: the table being learned.
+        path: the ``.npz`` file to write (overwritten each time).
+        every: save after this many steps (≥ 1).
+
+    Use it as an experiment's step observer *and* around the run, so the last
+    steps are saved even when the run fails::
+
+        experiment.add_step_observer(checkpoint)
+        with checkpoint:
+            experiment.run()
+
+    or simply ``checkpoint.run(experiment)``, which does both.
+    """
+
+    def __init__(self, Q: QTable, path: str | os.PathLike, every: int = 10) -> None:
+        if not callable(getattr(Q, "save", None)):
+            raise ValueError(f"Q must be a QTable (something with save(path)), got {Q!r}")
+        self.Q = Q
+        self.path = Path(path)
+        self.every = check_int("every", every, 1)
+        self.steps = 0
+        self.saved_at: int | None = None
+        self.saves = 0
+
+    def __call__(self, experiment, record) -> None:
+        """The step observer: count the step, save when ``every`` steps have passed."""
+        self.steps += 1
+        if self.steps % self.every == 0:
+            self.save()
+
+    def save(self) -> Path:
+        """Write the table now (atomically)."""
+        path = self.Q.save(self.path)
+        self.saved_at = self.steps
+        self.saves += 1
+        return path
+
+    @property
+    def unsaved_steps(self) -> int:
+        """Steps learned since the last save."""
+        return self.steps - (self.saved_at or 0)
+
+    def __enter__(self) -> Checkpoint:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self.steps != self.saved_at or exc_type is not None:
+            self.save()
+
+    def run(self, experiment, max_steps: int | None = None):
+        """Run ``experiment`` with this checkpoint attached; save at the end, even on an error."""
+        if self not in experiment.step_observers:
+            experiment.add_step_observer(self)
+        with self:
+            return experiment.run(max_steps)
+
+    def __repr__(self) -> str:
+        return f"Checkpoint({str(self.path)!r}, every={self.every}, steps={self.steps})"
+
+
+def resume_qtable(path: str | os.PathLike, env, initial: float = 0.0) -> QTable:
+    """The Q-table saved at ``path`` if there is one, else a new one for ``env``.
+
+    Raises:
+        QTableFileError: the file exists but is damaged or for another grid
+            (a run must not silently start from scratch over a saved table).
+    """
+    if Path(path).exists():
+        return QTable.load(path, env)
+    return QTable(env, initial)

@@ -1,0 +1,365 @@
+"""The serial link to a crawler robot: send a command, get a checked reply, or a clear error.
+
+:class:`RobotLink` is the transport under :class:`~crawlerlib.robot.environment.CrawlerRobot`.
+It opens the port once (``serial_for_url``: a device, ``socket://``,
+``rfc2217://`` or ``loop://``) and then, for every command:
+
+1. throws away stale bytes still waiting on the line (a late reply, noise);
+2. writes the frame and reads the reply until a deadline (``timeout``);
+3. checks it (:func:`~crawlerlib.robot.protocol.parse_reply`); after garbage it
+   resynchronises on the next valid frame (:func:`~crawlerlib.robot.protocol.find_reply`).
+
+It never invents data. A reply found among garbage, or one that puts the robot
+somewhere unexpected, is confirmed by asking the robot for its state; a
+disagreement is a :class:`ProtocolError`, not a wrong state. Only the state
+query is retried, because asking twice does no harm; a walk is never
+repeated, since the robot may already have moved. After any fault the link
+waits for the line to fall quiet before the next command, so a late reply is
+never mistaken for the answer to a new question.
+
+The link keeps a log of the bytes it sent and received (``log``) and counters
+(``stats``), which the tests and a curious student can inspect.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, fields
+from typing import NamedTuple
+
+try:
+    import serial
+except ImportError:  # pragma: no cover - pyserial is in the project's dependencies
+    raise ImportError("the robot driver needs pyserial: pip install pyserial") from None
+
+from crawlerlib._validate import check_int, check_number
+from crawlerlib.robot import protocol
+from crawlerlib.robot.errors import ProtocolError, RobotDisconnected, RobotError, RobotTimeout
+from crawlerlib.robot.ports import open_port
+from crawlerlib.robot.protocol import REPLY_SIZE, Reply
+
+#: The longest a single read blocks: short, so deadlines are kept to within this.
+POLL_INTERVAL = 0.05
+
+
+class LogRecord(NamedTuple):
+    """One entry of the link's log: ``direction`` is ``"tx"``, ``"rx"`` or ``"junk"``."""
+
+    time: float
+    direction: str
+    data: bytes
+
+
+@dataclass
+class LinkStats:
+    """Counters of what went over the line and what went wrong."""
+
+    commands: int = 0
+    replies: int = 0
+    bytes_sent: int = 0
+    bytes_received: int = 0
+    retries: int = 0
+    timeouts: int = 0
+    protocol_errors: int = 0
+    resyncs: int = 0
+    junk_bytes: int = 0
+    confirmations: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+class RobotLink:
+    """An open serial connection to a crawler robot that speaks the Teachingbox protocol.
+
+    Args:
+        port: ``"/dev/ttyUSB0"``, ``"COM3"``, ``"socket://host:port"``,
+            ``"rfc2217://host:port"`` or ``"loop://"``.
+        baudrate: the line speed (the paper's robot and its radio: 19,200).
+        rows, cols: the robot's grid; replies off the grid are rejected.
+        timeout: seconds to wait for one reply before :class:`RobotTimeout`.
+        retries: how often a state query is repeated after a timeout or a bad reply.
+        startup_timeout: seconds to wait for the robot's first answer after the
+            port opens (an Arduino restarts when its port opens); 0 skips the check.
+        strict: demand that a reply's type byte echoes the command's (the
+            original driver accepted any).
+        log_size: how many log records to keep.
+
+    Raises:
+        PortError: the port could not be opened (the message says why).
+        RobotTimeout: no answer within ``startup_timeout``.
+    """
+
+    def __init__(self, port: str, baudrate: int = protocol.BAUDRATE, *, rows: int = 5,
+                 cols: int = 5, timeout: float = 1.0, retries: int = 2,
+                 startup_timeout: float = 3.0, strict: bool = False,
+                 log_size: int = 1000) -> None:
+        self.port = port
+        self.baudrate = check_int("baudrate", baudrate, 50, 10_000_000)
+        self.rows = check_int("rows", rows, 1, 255)
+        self.cols = check_int("cols", cols, 1, 255)
+        self.timeout = check_number("timeout", timeout, 0, 600, low_open=True)
+        self.retries = check_int("retries", retries, 0, 100)
+        self.startup_timeout = check_number("startup_timeout", startup_timeout, 0, 600)
+        self.strict = bool(strict)
+        self.log: deque[LogRecord] = deque(maxlen=check_int("log_size", log_size, 0))
+        self.stats = LinkStats()
+        self.first_reply: Reply | None = None
+        self._lock = threading.RLock()
+        self._serial = None
+        self._open()
+
+    # --- opening and closing --------------------------------------------------------------
+
+    def _open(self) -> None:
+        self._serial = open_port(self.port, self.baudrate, timeout=min(self.timeout, POLL_INTERVAL),
+                                 write_timeout=self.timeout)
+        self._lost: str | None = None
+        self._dirty = False
+        if self.startup_timeout > 0:
+            self.first_reply = self.wait_until_ready(self.startup_timeout)
+
+    def reconnect(self) -> Reply | None:
+        """Close and open the port again (after a :class:`RobotDisconnected`); returns the state."""
+        with self._lock:
+            self.close()
+            self._open()
+            return self.first_reply
+
+    def close(self) -> None:
+        """Close the port (safe to call twice)."""
+        with self._lock:
+            if self._serial is not None:
+                try:
+                    self._serial.close()
+                except Exception:  # closing a broken port must not hide why it broke
+                    pass
+                self._serial = None
+
+    @property
+    def closed(self) -> bool:
+        return self._serial is None
+
+    def __enter__(self) -> RobotLink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self.closed else ("disconnected" if self._lost else "open")
+        return f"RobotLink({self.port!r}, baudrate={self.baudrate}, {state})"
+
+    # --- the commands ---------------------------------------------------------------------
+
+    def wait_until_ready(self, seconds: float) -> Reply:
+        """Ask for the state until the robot answers, for at most ``seconds``."""
+        deadline = time.monotonic() + seconds
+        while True:
+            remaining = deadline - time.monotonic()
+            try:
+                return self.query_state(timeout=max(0.05, min(self.timeout, remaining)),
+                                        retries=0)
+            except (RobotTimeout, ProtocolError) as error:
+                if time.monotonic() >= deadline:
+                    raise RobotTimeout(
+                        f"The robot on {self.port} did not answer within {seconds:g} s after the "
+                        f"port was opened ({error}). Is it switched on, and is the baud rate "
+                        f"{self.baudrate} right? An Arduino restarts when its port opens and "
+                        f"needs a second or two before it listens: give it more time with "
+                        f"startup_timeout=5.") from None
+
+    def query_state(self, *, timeout: float | None = None, retries: int | None = None) -> Reply:
+        """``GET_CURRENT_STATE``: where the joints are now. Retried, since asking twice is harmless.
+
+        A reply that came with garbage around it counts only when a second
+        query agrees with it.
+        """
+        retries = self.retries if retries is None else retries
+        with self._lock:
+            doubtful: Reply | None = None
+            error: RobotError | None = None
+            for attempt in range(retries + 1):
+                if attempt:
+                    self.stats.retries += 1
+                try:
+                    reply, clean = self._exchange(protocol.state_frame(),
+                                                  protocol.GET_CURRENT_STATE, timeout)
+                except (RobotTimeout, ProtocolError) as failure:
+                    error = failure
+                    continue
+                if clean or (doubtful is not None and doubtful.cell == reply.cell):
+                    return reply
+                doubtful, error = reply, None
+                self._dirty = True
+            if error is None:
+                error = ProtocolError(
+                    f"The robot's answers on {self.port} came with garbage around them and could "
+                    f"not be confirmed. Check the cable or radio link and the baud rate.")
+                self.stats.protocol_errors += 1
+            raise error
+
+    def walk(self, action: int, expected: tuple[int, int] | None = None) -> Reply:
+        """``WALK_AND_RETURN``: move one joint; returns the robot's new position and reward.
+
+        Args:
+            action: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``.
+            expected: the ``(row, col)`` the move should reach; a reply that says
+                otherwise is double-checked with a state query.
+
+        Never repeated on failure: the robot may have moved. After an error,
+        :meth:`query_state` tells where it is.
+        """
+        frame = protocol.walk_frame(action)
+        with self._lock:
+            reply, clean = self._exchange(frame, protocol.WALK_AND_RETURN)
+            if clean and (expected is None or reply.cell == tuple(expected)):
+                return reply
+            # Found among garbage, or somewhere unexpected: ask the robot where it is.
+            self._dirty = self._dirty or not clean
+            self.stats.confirmations += 1
+            check = self.query_state()
+            if check.cell != reply.cell:
+                self.stats.protocol_errors += 1
+                raise ProtocolError(
+                    f"The reply to WALK_AND_RETURN said x={reply.x}, y={reply.y}, but the robot "
+                    f"then reported x={check.x}, y={check.y}: the reply was damaged on the way, "
+                    f"so its reward cannot be trusted either. The step is lost; reset() asks the "
+                    f"robot where it is.")
+            return reply
+
+    def set_servo_position(self, x_id: int, x_min: int, x_max: int, y_id: int, y_min: int,
+                           y_max: int, *, wait_reply: bool = True) -> Reply | None:
+        """``SET_SERVO_POSITION``: which servos drive x and y and their ranges (sent as given).
+
+        The paper's robot used servo ids 2 and 6 with positions 100–116. Our
+        virtual robot answers with a state reply; ``wait_reply=False`` is for a
+        firmware that does not.
+        """
+        frame = protocol.servo_frame(x_id, x_min, x_max, y_id, y_min, y_max)
+        with self._lock:
+            if wait_reply:
+                return self._exchange(frame, protocol.SET_SERVO_POSITION)[0]
+            self._prepare()
+            self._write(frame)
+            return None
+
+    # --- one exchange ---------------------------------------------------------------------
+
+    def _exchange(self, frame: bytes, kind: int, timeout: float | None = None
+                  ) -> tuple[Reply, bool]:
+        """Send ``frame`` and read its reply; ``clean`` is False if garbage came with it."""
+        self._prepare()
+        self._write(frame)
+        try:
+            return self._read_reply(kind, self.timeout if timeout is None else timeout)
+        except (RobotTimeout, ProtocolError):
+            self._dirty = True
+            raise
+
+    def _prepare(self) -> None:
+        """Make sure the port is usable and nothing old waits on the line."""
+        if self._serial is None:
+            raise RobotDisconnected(f"the port {self.port} is closed; open a new connection")
+        if self._lost:
+            raise RobotDisconnected(self._lost)
+        if self._dirty:
+            self._drain()
+            self._dirty = False
+        elif self._waiting():
+            self._junk(self._io(self._serial.read, self._waiting()))
+
+    def _drain(self) -> None:
+        """After a fault: read until the line is quiet for one poll interval (at most ``timeout``)."""
+        deadline = time.monotonic() + self.timeout
+        while time.monotonic() < deadline:
+            junk = self._io(self._serial.read, 4096)
+            if not junk:
+                return
+            self._junk(junk)
+
+    def _read_reply(self, kind: int, timeout: float) -> tuple[Reply, bool]:
+        deadline = time.monotonic() + timeout
+        expect = kind if self.strict else None
+        buffer = bytearray()
+        skipped = 0
+        while True:
+            chunk = self._io(self._serial.read, max(1, REPLY_SIZE - len(buffer)))
+            buffer += chunk
+            if len(buffer) >= REPLY_SIZE:
+                reply, start = protocol.find_reply(buffer, rows=self.rows, cols=self.cols,
+                                                   expect_type=expect)
+                if start:
+                    self._junk(bytes(buffer[:start]))
+                    skipped += start
+                    del buffer[:start]
+                if reply is not None:
+                    self._record("rx", bytes(buffer[:REPLY_SIZE]))
+                    self.stats.replies += 1
+                    trailing = bytes(buffer[REPLY_SIZE:])
+                    if trailing:
+                        self._junk(trailing)
+                    clean = not skipped and not trailing and not self._waiting()
+                    if skipped:
+                        self.stats.resyncs += 1
+                    return reply, clean
+            if time.monotonic() >= deadline:
+                return self._fail(kind, timeout, bytes(buffer), skipped)
+
+    def _fail(self, kind: int, timeout: float, partial: bytes, skipped: int):
+        name = protocol.COMMAND_NAMES[kind]
+        if partial:
+            self._junk(partial)
+        if not partial and not skipped:
+            self.stats.timeouts += 1
+            moved = " It may or may not have moved." if kind == protocol.WALK_AND_RETURN else ""
+            raise RobotTimeout(
+                f"The robot did not answer {name} within {timeout:g} s on {self.port}.{moved} "
+                f"Is it switched on and in range? (Allow more time with timeout=...)")
+        self.stats.protocol_errors += 1
+        what = (f"an incomplete reply ({partial.hex(' ')})" if partial and not skipped
+                else f"{skipped + len(partial)} bytes that are not a valid reply")
+        raise ProtocolError(
+            f"The robot sent {what} to {name} within {timeout:g} s on {self.port}. Check the "
+            f"baud rate ({self.baudrate}), the cable or radio link, and the firmware.")
+
+    # --- bytes on the line ----------------------------------------------------------------
+
+    def _write(self, frame: bytes) -> None:
+        self._record("tx", frame)
+        self.stats.commands += 1
+        self._io(self._serial.write, frame)
+
+    def _waiting(self) -> int:
+        return self._io(lambda: self._serial.in_waiting)
+
+    def _io(self, operation, *args):
+        """Run one pyserial call; turn its failures into robot errors."""
+        try:
+            result = operation(*args)
+        except serial.SerialTimeoutException:
+            self.stats.timeouts += 1
+            self._dirty = True
+            raise RobotTimeout(f"Writing to {self.port} took longer than {self.timeout:g} s: "
+                               f"is the line blocked (flow control, a full radio buffer)?") from None
+        except (serial.SerialException, OSError) as error:
+            self._lost = (f"The connection to the robot on {self.port} was lost ({error}). Check "
+                          f"the cable, the radio link and the power, then reconnect "
+                          f"(robot.reconnect()).")
+            raise RobotDisconnected(self._lost) from None
+        if isinstance(result, bytes) and result:
+            self.stats.bytes_received += len(result)
+        return result
+
+    def _record(self, direction: str, data: bytes) -> None:
+        if direction == "tx":
+            self.stats.bytes_sent += len(data)
+        if self.log.maxlen:
+            self.log.append(LogRecord(time.monotonic(), direction, data))
+
+    def _junk(self, data: bytes) -> None:
+        if data:
+            self.stats.junk_bytes += len(data)
+            self._record("junk", data)
