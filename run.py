@@ -22,9 +22,12 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 STAMP = VENV / ".crawlerlib-installed"
 
-#: The whole suite: the library's tests, then every lesson under nbval.
-TEST_ARGS = ["-p", "no:cacheprovider", "tests", "notebooks", "--nbval",
-             "--nbval-current-env", "--nbval-sanitize-with", "notebooks/sanitize.cfg"]
+#: The whole suite: the library's tests, then every lesson under nbval. nbval runs the
+#: solution notebooks (the executed source of truth; the student versions are generated
+#: from them and tests/notebooks runs those); the sanitizer blanks outputs that may vary.
+TEST_ARGS = ["-p", "no:cacheprovider", "tests", "notebooks/solutions", "--nbval",
+             "--nbval-current-env", "--nbval-sanitize-with", "notebooks/sanitize.cfg",
+             "--nbval-cell-timeout", "120"]
 
 
 def venv_python() -> Path:

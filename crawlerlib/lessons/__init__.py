@@ -1,0 +1,23 @@
+"""Lessons: the checks that give students feedback on their exercises.
+
+Each ``check_*`` function calls the student's function on cases chosen to catch
+the classic bugs and prints what was expected, what came out and a hint; it
+returns ``True`` when the function is right. The notebook-building tools for
+authors are in :mod:`crawlerlib.lessons.authoring`.
+"""
+
+from crawlerlib.lessons.checks import (
+    Verdict,
+    check_answer,
+    check_bellman_sweep,
+    check_epsilon_greedy,
+    check_gait,
+    check_greedy_action,
+    check_reward_model,
+    check_sarsa_update,
+    check_smallest_gamma,
+    check_softmax,
+    check_state_index,
+    check_td_update,
+)
+from crawlerlib.lessons.text import cycle_reward, policy_grid, reward_table, value_grid
