@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 _LABEL = re.compile(r"^([A-Z]+)(\d+)$")
 
 
@@ -41,9 +43,9 @@ def parse_cell(cell: object, rows: int, cols: int) -> tuple[int, int]:
         for letter in match.group(1):
             col = col * 26 + (ord(letter) - ord("A") + 1)
         row, col = int(match.group(2)), col - 1
-    elif isinstance(cell, tuple) and len(cell) == 2:
+    elif isinstance(cell, tuple) and len(cell) == 2 and all(_is_whole(v) for v in cell):
         row, col = (int(v) for v in cell)
-    elif isinstance(cell, int) and not isinstance(cell, bool) or hasattr(cell, "__index__"):
+    elif _is_whole(cell):
         if not 0 <= int(cell) < rows * cols:
             raise ValueError(f"state must be between 0 and {rows * cols - 1}, got {cell!r}")
         row, col = divmod(int(cell), cols)
@@ -53,3 +55,8 @@ def parse_cell(cell: object, rows: int, cols: int) -> tuple[int, int]:
         last = cell_label(rows - 1, cols - 1)
         raise ValueError(f"cell {cell!r} is outside the {rows} × {cols} grid (A0 … {last})")
     return row, col
+
+
+def _is_whole(value: object) -> bool:
+    """An int or numpy integer, but not a bool (True is not cell 1)."""
+    return hasattr(value, "__index__") and not isinstance(value, (bool, np.bool_))
