@@ -115,7 +115,8 @@ class QTable:
                 valid = np.array(data["valid"], dtype=bool)
         except FileNotFoundError:
             raise
-        except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as error:
+        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError) as error:
+            # TypeError: a plain .npy file loads as one array, not as a table's archive
             raise QTableFileError(f"{path} is not a readable Q-table file ({error})") from None
         if not isinstance(header, dict) or header.get("format") != FORMAT:
             raise QTableFileError(f"{path} is not a crawlerlib Q-table file")
@@ -131,9 +132,12 @@ class QTable:
         if env is not None and (env.rows, env.cols) != (rows, cols):
             raise QTableFileError(f"{path} holds a Q-table for a {rows} × {cols} world, "
                                   f"but this environment is {env.rows} × {env.cols}")
+        initial = header.get("initial", 0.0)
+        if isinstance(initial, bool) or not isinstance(initial, (int, float)) or not np.isfinite(initial):
+            raise QTableFileError(f"{path} is damaged: its initial value {initial!r} is not a number")
         table = object.__new__(cls)
         table.rows, table.cols, table.n_states = rows, cols, rows * cols
-        table.initial = float(header.get("initial", 0.0))
+        table.initial = float(initial)
         table.values, table.valid = values, valid
         return table
 
