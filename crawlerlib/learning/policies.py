@@ -157,6 +157,8 @@ class EpsilonGreedy(Policy):
         return int(self.rng.choice(best_actions(values, mask)))
 
     def after_step(self) -> None:
+        if self.epsilon <= self.min_epsilon:
+            return  # never decay below min_epsilon, and never raise ε up to it
         if self.decay == "exponential":
             self.epsilon = max(self.min_epsilon, self.epsilon * (1.0 - self.decay_rate))
         elif self.decay == "linear":
