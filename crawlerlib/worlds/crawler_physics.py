@@ -1,0 +1,269 @@
+"""The crawler's physics: geometry, kinematics, ground contact and the stroke integral.
+
+Pure numpy functions of a frozen :class:`CrawlerGeometry`; the environment
+:class:`~crawlerlib.worlds.crawler.CrawlerSim` builds its reward table from them.
+See ``docs/crawler_model.md`` for the picture.
+
+Coordinates: centimetres and degrees. The body frame has its origin at the rear
+axle, x forward, y up; the world frame has the ground at ``y = 0`` and x forward.
+Joint angles are measured counter-clockwise (up is positive): the shoulder angle
+of the upper arm from the body's x axis, the elbow angle of the forearm from the
+upper arm.
+
+The model is quasi-static (no momentum). The body rests on its rear wheels and
+either its front wheels or the arm's tip: if the tip would be below the ground
+with the body level, the body pitches nose-up about the rear axle until the tip
+is on the ground. A planted tip grips the ground (on tar it does not slip), so
+moving the joints moves the body; a tip in the air moves nothing. Between two
+grid positions the servos move both joints linearly in joint angle, and the
+displacement is integrated along that path in sub-steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crawlerlib._validate import check_int, check_number
+
+
+@dataclass(frozen=True)
+class CrawlerGeometry:
+    """The crawler's shape and its joints' ranges (lengths in cm, angles in degrees).
+
+    Attributes:
+        wheel_radius: radius of the rear and front wheels; the rear axle is this
+            high above the ground.
+        wheelbase: distance from the rear axle to the front axle.
+        shoulder: ``(x, y)`` of the shoulder joint in the body frame (from the rear axle).
+        upper_arm: length from the shoulder to the elbow.
+        forearm: length from the elbow to the tip.
+        shoulder_range: shoulder angle at row 0 (arm up) and at the last row (arm down).
+        elbow_range: elbow angle at column A and at the last column.
+        tick_length: distance the body moves per encoder tick.
+        substeps: number of sub-steps integrated per move.
+    """
+
+    wheel_radius: float = 2.0
+    wheelbase: float = 14.0
+    shoulder: tuple[float, float] = (18.0, 4.0)
+    upper_arm: float = 10.0
+    forearm: float = 8.0
+    shoulder_range: tuple[float, float] = (40.0, -30.0)
+    elbow_range: tuple[float, float] = (-20.0, -100.0)
+    tick_length: float = 0.1
+    substeps: int = 20
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_radius", "wheelbase", "upper_arm", "forearm", "tick_length"):
+            check_number(name, getattr(self, name), 0, None, low_open=True)
+        check_int("substeps", self.substeps, 1, 10_000)
+        for name, low, high in (("shoulder", None, None), ("shoulder_range", -180, 180),
+                                ("elbow_range", -180, 180)):
+            pair = getattr(self, name)
+            if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
+                raise ValueError(f"{name} must be a pair of numbers (a, b), got {pair!r}")
+            # Frozen and hashable (the reward table is cached per geometry): store a tuple.
+            object.__setattr__(self, name, tuple(check_number(name, v, low, high) for v in pair))
+
+
+@dataclass(frozen=True)
+class Surface:
+    """How the ground takes a planted tip.
+
+    Attributes:
+        name: ``"tar"`` or ``"grass"``.
+        grip: the fraction of the tip's stroke that moves the body (1 = no slip;
+            the rest of the stroke the tip slides over the ground).
+        sink: how deep (cm) the tip pokes into the surface before it finds support.
+    """
+
+    name: str
+    grip: float = 1.0
+    sink: float = 0.0
+
+
+TAR = Surface("tar")
+GRASS = Surface("grass", grip=0.6, sink=1.0)
+SURFACES = {"tar": TAR, "grass": GRASS}
+
+
+# --- kinematics ----------------------------------------------------------------------------
+
+
+def joint_angles(geometry: CrawlerGeometry, rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """The shoulder angle of every row and the elbow angle of every column (degrees)."""
+    shoulder = np.linspace(*geometry.shoulder_range, rows) if rows > 1 else \
+        np.array([geometry.shoulder_range[0]])
+    elbow = np.linspace(*geometry.elbow_range, cols) if cols > 1 else \
+        np.array([geometry.elbow_range[0]])
+    return shoulder, elbow
+
+
+def arm_points(geometry: CrawlerGeometry, shoulder_deg, elbow_deg) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow and tip positions in the body frame, each of shape ``(..., 2)``."""
+    a1 = np.radians(shoulder_deg)
+    a2 = a1 + np.radians(elbow_deg)
+    elbow = np.stack([geometry.shoulder[0] + geometry.upper_arm * np.cos(a1),
+                      geometry.shoulder[1] + geometry.upper_arm * np.sin(a1)], axis=-1)
+    tip = elbow + geometry.forearm * np.stack([np.cos(a2), np.sin(a2)], axis=-1)
+    return elbow, tip
+
+
+def rotate(points: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """Rotate body-frame points ``(..., 2)`` counter-clockwise by ``pitch`` (radians)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    x, y = points[..., 0], points[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y], axis=-1)
+
+
+def depth(geometry: CrawlerGeometry, tip: np.ndarray, surface: Surface = TAR) -> np.ndarray:
+    """How high the tip is above its support with the body level (negative: it would be below)."""
+    return geometry.wheel_radius + surface.sink + tip[..., 1]
+
+
+def settle(geometry: CrawlerGeometry, tip: np.ndarray,
+           surface: Surface = TAR) -> tuple[np.ndarray, np.ndarray]:
+    """The body's pitch (radians, nose up positive) and whether the tip is on the ground.
+
+    With the body level the tip is ``h = r + sink + tip_y`` above its support
+    (``r`` the wheel radius). If ``h < 0`` the body pivots about the rear axle
+    until the tip touches: ``r + sink + x sin(p) + y cos(p) = 0``, i.e.
+    ``p = asin(-(r + sink) / |tip|) - atan2(y, x)``.
+    """
+    x, y = tip[..., 0], tip[..., 1]
+    r = geometry.wheel_radius + surface.sink
+    contact = depth(geometry, tip, surface) < 0
+    reach = np.hypot(x, y)
+    lift = np.arcsin(np.clip(-r / np.maximum(reach, r), -1.0, 1.0)) - np.arctan2(y, x)
+    return np.where(contact, lift, 0.0), contact
+
+
+def tip_offset(geometry: CrawlerGeometry, shoulder_deg, elbow_deg,
+               surface: Surface = TAR) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For joint angles: the tip's horizontal distance ahead of the rear axle (world
+    frame), the body pitch (radians), the contact flag and the tip's depth (see :func:`depth`)."""
+    _, tip = arm_points(geometry, shoulder_deg, elbow_deg)
+    pitch, contact = settle(geometry, tip, surface)
+    return rotate(tip, pitch)[..., 0], pitch, contact, depth(geometry, tip, surface)
+
+
+# --- the stroke ----------------------------------------------------------------------------
+
+
+def joint_path(start: np.ndarray, end: np.ndarray, substeps: int) -> np.ndarray:
+    """Joint angles at ``substeps + 1`` points, linear in joint space: shape ``(..., n+1, 2)``."""
+    t = np.linspace(0.0, 1.0, substeps + 1)[:, None]
+    start, end = np.asarray(start, float)[..., None, :], np.asarray(end, float)[..., None, :]
+    return start + t * (end - start)
+
+
+def stroke_displacements(geometry: CrawlerGeometry, path: np.ndarray,
+                         surface: Surface = TAR) -> np.ndarray:
+    """How far the body moves forward in each sub-step of a joint path ``(..., n+1, 2)``.
+
+    While the tip is planted the ground holds it, so the body moves by
+    ``grip`` times the tip's backward motion relative to the axle. A sub-step
+    in which the tip touches down or lifts off counts only its planted part
+    (the crossing is interpolated linearly). Returns shape ``(..., n)`` in cm.
+    """
+    offset, _, contact, height = tip_offset(geometry, path[..., 0], path[..., 1], surface)
+    d0, d1 = height[..., :-1], height[..., 1:]
+    h0, h1 = offset[..., :-1], offset[..., 1:]
+    c0, c1 = contact[..., :-1], contact[..., 1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = np.clip(d0 / (d0 - d1), 0.0, 1.0)
+    h_cross = h0 + cross * (h1 - h0)
+    moved = np.where(c0 & c1, h0 - h1, 0.0)
+    moved = np.where(~c0 & c1, h_cross - h1, moved)  # touch-down part-way
+    moved = np.where(c0 & ~c1, h0 - h_cross, moved)  # lift-off part-way
+    return surface.grip * moved
+
+
+def move_targets(rows: int, cols: int) -> np.ndarray:
+    """``(rows, cols, 4, 2)`` target (row, col) of each action (clipped at the borders)."""
+    r, c = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    deltas = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # Action order: UP, DOWN, LEFT, RIGHT
+    target = np.stack([r, c], axis=-1)[:, :, None, :] + deltas
+    return np.clip(target, 0, [rows - 1, cols - 1])
+
+
+def move_paths(geometry: CrawlerGeometry, rows: int, cols: int) -> np.ndarray:
+    """Joint paths of every (cell, action): ``(rows, cols, 4, substeps + 1, 2)`` degrees.
+
+    A move that is not possible has a path that stays put (and so moves nothing).
+    """
+    shoulder, elbow = joint_angles(geometry, rows, cols)
+    target = move_targets(rows, cols)
+    start = np.stack(np.meshgrid(shoulder, elbow, indexing="ij"), axis=-1)[:, :, None, :]
+    end = np.stack([shoulder[target[..., 0]], elbow[target[..., 1]]], axis=-1)
+    return joint_path(np.broadcast_to(start, end.shape), end, geometry.substeps)
+
+
+def displacement_table(geometry: CrawlerGeometry, rows: int, cols: int,
+                       surface: Surface = TAR) -> np.ndarray:
+    """The body's forward displacement (cm) of every (cell, action): ``(rows, cols, 4)``."""
+    path = move_paths(geometry, rows, cols)
+    return stroke_displacements(geometry, path, surface).sum(axis=-1)
+
+
+def contact_map(geometry: CrawlerGeometry, rows: int, cols: int,
+                surface: Surface = TAR) -> np.ndarray:
+    """``(rows, cols)`` bool: is the tip on the ground in that cell?"""
+    shoulder, elbow = joint_angles(geometry, rows, cols)
+    return tip_offset(geometry, shoulder[:, None], elbow[None, :], surface)[2]
+
+
+def to_ticks(displacement_cm: np.ndarray, geometry: CrawlerGeometry) -> np.ndarray:
+    """Encoder ticks of a displacement: rounded to the nearest whole tick."""
+    return np.round(np.asarray(displacement_cm) / geometry.tick_length)
+
+
+# --- poses, for drawing --------------------------------------------------------------------
+
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Where every part of the crawler is, in world coordinates (cm; ground at ``y = 0``).
+
+    Attributes:
+        body_x: the rear axle's distance from where the episode started (what the encoder measures).
+        body_pitch: the body's nose-up tilt about the rear axle, degrees.
+        shoulder_angle: the upper arm's angle from the body's x axis, degrees (up positive).
+        elbow_angle: the forearm's angle from the upper arm, degrees.
+        rear_wheel, front_wheel: the wheel axles (wheels of radius ``wheel_radius``).
+        shoulder, elbow, tip: the arm's joints and its tip.
+        contact: the tip is on the ground.
+    """
+
+    body_x: float
+    body_pitch: float
+    shoulder_angle: float
+    elbow_angle: float
+    rear_wheel: Point
+    front_wheel: Point
+    shoulder: Point
+    elbow: Point
+    tip: Point
+    contact: bool
+
+
+def poses_along(geometry: CrawlerGeometry, path: np.ndarray, body_x: float = 0.0,
+                surface: Surface = TAR) -> list[Pose]:
+    """The crawler's pose at each point of a joint path ``(n + 1, 2)`` that starts at ``body_x``."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    moved = stroke_displacements(geometry, path, surface) if len(path) > 1 else np.zeros(0)
+    xs = body_x + np.concatenate([[0.0], np.cumsum(moved)])
+    elbow, tip = arm_points(geometry, path[:, 0], path[:, 1])
+    pitch, contact = settle(geometry, tip, surface)
+    body_points = np.stack([np.zeros_like(tip), np.broadcast_to([geometry.wheelbase, 0.0], tip.shape),
+                            np.broadcast_to(geometry.shoulder, tip.shape), elbow, tip], axis=1)
+    world = rotate(body_points, pitch[:, None]) + np.stack([xs, np.full_like(xs, geometry.wheel_radius)],
+                                                           axis=-1)[:, None, :]
+    return [Pose(float(xs[i]), float(np.degrees(pitch[i])), float(path[i, 0]), float(path[i, 1]),
+                 *(tuple(map(float, p)) for p in world[i]), bool(contact[i]))
+            for i in range(len(path))]
