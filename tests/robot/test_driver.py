@@ -306,7 +306,7 @@ def test_a_loop_back_is_not_a_robot():
     with RobotLink("loop://", timeout=TIMEOUT, retries=0, startup_timeout=0) as link:
         with Timer() as timer, pytest.raises(ProtocolError):
             link.query_state()  # our own command comes back: not a reply
-        assert timer.elapsed < 3 * (TIMEOUT + SLACK) + 2 * TIMEOUT
+        assert timer.elapsed < TIMEOUT + SLACK
     with pytest.raises(RobotDisconnected, match="closed"):
         link.query_state()
 

@@ -1,0 +1,81 @@
+"""Checkpoint: the Q-table is saved every N steps and when a run fails; resume_qtable picks it up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import crawlerlib as cl
+from crawlerlib.learning.checkpoint import Checkpoint, resume_qtable
+
+
+class FailingWorld(cl.GridWorld):
+    """The recorded robot, except that step number ``fail_at`` raises (a pulled cable)."""
+
+    def __init__(self, fail_at: int):
+        base = cl.recorded_robot()
+        super().__init__(5, 5, base.rewards, max_steps=None)
+        self.fail_at, self.calls = fail_at, 0
+
+    def _move(self, state, action):
+        self.calls += 1
+        if self.calls == self.fail_at:
+            raise ConnectionError("the cable was pulled")
+        return super()._move(state, action)
+
+
+def _experiment(env, Q, steps=100, seed=0):
+    agent = cl.Agent(cl.EpsilonGreedy(Q, 0.5, seed=seed))
+    agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
+    return cl.Experiment(agent, env, steps=steps, seed=seed)
+
+
+def test_saves_every_n_steps(tmp_path):
+    env = cl.recorded_robot()
+    Q = cl.QTable(env)
+    path = tmp_path / "q.npz"
+    experiment = _experiment(env, Q)
+    checkpoint = Checkpoint(Q, path, every=10)
+    experiment.add_step_observer(checkpoint)
+    at_20 = []
+    experiment.add_step_observer(lambda exp, record: record.step == 20 and at_20.append(Q.copy()))
+    experiment.run(max_steps=25)
+    assert checkpoint.saves == 2 and checkpoint.saved_at == 20 and checkpoint.unsaved_steps == 5
+    assert np.array_equal(cl.QTable.load(path, env).values, at_20[0].values)
+    assert [p.name for p in tmp_path.iterdir()] == ["q.npz"]  # atomic: no temporary files left
+
+
+def test_nothing_learned_is_lost_when_a_step_fails(tmp_path):
+    env = FailingWorld(fail_at=37)
+    Q = cl.QTable(env)
+    path = tmp_path / "q.npz"
+    checkpoint = Checkpoint(Q, path, every=10)
+    with pytest.raises(ConnectionError):
+        checkpoint.run(_experiment(env, Q))
+    assert checkpoint.steps == 36 and checkpoint.saved_at == 36
+    assert np.array_equal(cl.QTable.load(path, env).values, Q.values)
+
+
+def test_resume_continues_from_the_saved_table(tmp_path):
+    path = tmp_path / "q.npz"
+    env = cl.recorded_robot()
+    fresh = resume_qtable(path, env, initial=2.0)  # nothing saved yet: a new table
+    assert np.all(fresh.values == 2.0)
+    Q = cl.QTable(env)
+    Checkpoint(Q, path, every=50).run(_experiment(env, Q, steps=50))
+    again = resume_qtable(path, env)
+    assert np.array_equal(again.values, Q.values)
+    with pytest.raises(cl.QTableFileError, match="5 × 5"):
+        resume_qtable(path, cl.GridWorld(3, 3))
+
+
+def test_a_clean_run_ends_saved_and_bad_arguments_are_named(tmp_path):
+    env = cl.recorded_robot()
+    Q = cl.QTable(env)
+    checkpoint = Checkpoint(Q, tmp_path / "q.npz", every=7)
+    checkpoint.run(_experiment(env, Q, steps=30))
+    assert checkpoint.saved_at == 30 and checkpoint.saves == 5  # at 7, 14, 21, 28 and the end
+    with pytest.raises(ValueError, match="every must be at least 1"):
+        Checkpoint(Q, tmp_path / "q.npz", every=0)
+    with pytest.raises(ValueError, match="Q must be a QTable"):
+        Checkpoint(np.zeros((25, 4)), tmp_path / "q.npz")

@@ -1,0 +1,88 @@
+"""The command line: list ports; learn headless on the simulator or the (virtual) robot."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import crawlerlib as cl
+from crawlerlib.cli import main
+from crawlerlib.robot.virtual import VirtualRobot
+
+
+@pytest.fixture
+def tcp_robot():
+    with VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0, start="A3") as robot:
+        yield robot
+
+
+def _robot_args(virtual, *more):
+    return ["learn", "--robot", virtual.url, "--timeout", "0.2", "--no-progress", "--seed", "0",
+            *more]
+
+
+def test_ports_lists_pyserials_ports():
+    result = subprocess.run([sys.executable, "-m", "crawlerlib", "ports"], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0 and result.stdout.strip(), result.stderr
+    from crawlerlib.robot.ports import list_ports
+
+    for port in list_ports():
+        assert port.device in result.stdout
+
+
+def test_learn_on_the_robot_save_then_run_greedily(tcp_robot, tmp_path, capsys):
+    path = tmp_path / "q.npz"
+    assert main(_robot_args(tcp_robot, "--steps", "200", "--alpha", "1", "--epsilon", "0.3",
+                            "--save", str(path))) == 0
+    out = capsys.readouterr().out
+    assert "Learned with q_learning for 200 steps on the robot on socket://" in out
+    assert "Learned gait:" in out and "rewards as observed on the robot" in out
+    learned = cl.QTable.load(path)
+    walked = len(tcp_robot.log)
+
+    assert main(_robot_args(tcp_robot, "--steps", "20", "--load", str(path), "--no-learn")) == 0
+    out = capsys.readouterr().out
+    assert "Ran the greedy policy for 20 steps" in out
+    assert sum(e.command == "WALK_AND_RETURN" for e in tcp_robot.log[walked:]) == 20
+    assert np.array_equal(cl.QTable.load(path).values, learned.values)  # nothing was learned
+
+
+@pytest.mark.parametrize("algorithm", ["q_learning", "sarsa", "expected_sarsa", "q_lambda",
+                                       "sarsa_lambda"])
+def test_learn_in_simulation_with_every_algorithm(algorithm, tmp_path, capsys):
+    pytest.importorskip("crawlerlib.worlds.crawler")
+    path = tmp_path / "q.npz"
+    assert main(["learn", "--sim", "--algorithm", algorithm, "--steps", "100", "--seed", "1",
+                 "--no-progress", "--save", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"Learned with {algorithm} for 100 steps on the simulator" in out
+    assert "Learned gait:" in out and path.exists()
+
+
+def test_a_fault_on_the_robot_keeps_what_was_learned(tcp_robot, tmp_path, capsys):
+    path = tmp_path / "q.npz"
+    tcp_robot.inject("drop", command=0x1B, count=1000)
+    assert main(_robot_args(tcp_robot, "--steps", "50", "--save", str(path))) == 1
+    err = capsys.readouterr().err
+    assert "error after 0 steps" in err and "did not answer WALK_AND_RETURN" in err
+    assert f"--load {path}" in err and path.exists()
+
+
+def test_friendly_errors_and_argument_checks(tmp_path, capsys):
+    assert main(["learn", "--robot", "/dev/ttyNOPE", "--no-progress"]) == 1
+    assert "There is no serial port /dev/ttyNOPE" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["learn", "--sim", "--no-learn"])
+    assert "--no-learn runs a saved policy" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["learn", "--sim", "--robot", "x"])
+    pytest.importorskip("crawlerlib.worlds.crawler")
+    with pytest.raises(SystemExit):
+        main(["learn", "--sim", "--epsilon", "1.5", "--no-progress"])
+    assert "epsilon must be between 0 and 1, got 1.5" in capsys.readouterr().err
+    assert main(["learn", "--sim", "--load", str(tmp_path / "missing.npz")]) == 1
+    assert "missing.npz" in capsys.readouterr().err
