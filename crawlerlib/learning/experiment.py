@@ -32,6 +32,7 @@ class History:
     truncated: list = field(default_factory=list)
     td_error: list = field(default_factory=list)
     epsilon: list = field(default_factory=list)
+    next_action: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.reward)
@@ -46,18 +47,23 @@ class History:
         self.truncated.append(transition.truncated)
         self.td_error.append(np.nan if td_error is None else td_error)
         self.epsilon.append(epsilon)
+        self.next_action.append(transition.next_action)
 
     @property
     def rewards(self) -> np.ndarray:
         return np.asarray(self.reward, dtype=float)
 
     def transitions(self):
-        """The steps as :class:`Transition` objects, with the next action filled in."""
+        """The steps as :class:`Transition` objects, with the next action filled in: the one
+        an on-policy learner was told (also at the end of an episode that was cut short),
+        else the action taken next in the same episode."""
         for i in range(len(self)):
             same_episode = i + 1 < len(self) and self.episode[i + 1] == self.episode[i]
+            next_action = self.next_action[i]
+            if next_action is None and same_episode:
+                next_action = self.action[i + 1]
             yield Transition(self.state[i], self.action[i], self.reward[i], self.next_state[i],
-                             self.terminated[i], self.truncated[i],
-                             self.action[i + 1] if same_episode else None)
+                             self.terminated[i], self.truncated[i], next_action)
 
     def replay_into(self, *learners) -> int:
         """Let learners learn from these steps as if they had watched them (e.g. a
