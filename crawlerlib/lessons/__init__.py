@@ -20,4 +20,5 @@ from crawlerlib.lessons.checks import (
     check_state_index,
     check_td_update,
 )
-from crawlerlib.lessons.text import cycle_reward, policy_grid, reward_table, value_grid
+from crawlerlib.lessons.pictures import Picture, filmstrip, robot_picture
+from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid

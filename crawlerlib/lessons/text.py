@@ -95,3 +95,13 @@ def cycle_reward(world, cells) -> float:
             return float("nan")
         total += max(rewards[s, a] for a in moves)
     return total / len(cells)
+
+
+def move_between(world, here, there) -> Action:
+    """The action that moves from cell ``here`` to the neighbouring cell ``there``."""
+    grid = _grid(world)
+    s, t = grid.state_index(here), grid.state_index(there)
+    for a in Action:
+        if grid.valid[s, a] and grid.successor[s, a] == t:
+            return a
+    raise ValueError(f"{here} and {there} are not one possible move apart")
