@@ -49,7 +49,7 @@ def _bounds(low, high) -> tuple[np.ndarray, np.ndarray]:
 
 def _per_dim(name: str, value, dims: int, low: int) -> np.ndarray:
     """An int (same for every state variable) or one int per variable."""
-    values = list(np.ravel(value)) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    values = np.asarray(value, dtype=object).ravel().tolist()
     if len(values) == 1:
         values = values * dims
     if len(values) != dims:
@@ -88,13 +88,13 @@ class FeatureMap:
     def __call__(self, states) -> np.ndarray:
         return self.transform(states)
 
-    def _states(self, states) -> tuple[np.ndarray, bool]:
-        """``states`` as an ``(N, dims)`` float array, and whether one state was given."""
+    def _states(self, states) -> np.ndarray:
+        """``states`` as a float array of shape ``(dims,)`` or ``(N, dims)``."""
         x = np.asarray(states, dtype=float)
-        if x.ndim == 0 or x.shape[-1] != self.dims or x.ndim > 2:
+        if x.ndim not in (1, 2) or x.shape[-1] != self.dims:
             raise ValueError(f"a state must have {self.dims} numbers (or be an array of such "
                              f"states), got shape {x.shape}")
-        return np.atleast_2d(x), x.ndim == 1
+        return x
 
 
 class TileCoder(FeatureMap):
@@ -136,6 +136,7 @@ class TileCoder(FeatureMap):
         self.tilings = check_int("tilings", tilings, 1, 4096)
         self.tiles = _per_dim("tiles", tiles, self.dims, 1)
         self.tile_width = (self.high - self.low) / self.tiles
+        self._per_width = 1.0 / self.tile_width
         shape = self.tiles + 1  # one extra tile per variable because of the offsets
         self.tiles_per_tiling = int(np.prod(shape.astype(float)))
         full = self.tilings * self.tiles_per_tiling
@@ -158,11 +159,11 @@ class TileCoder(FeatureMap):
     def coordinates(self, states) -> np.ndarray:
         """Which tile of each tiling a state falls in, per variable: ``(tilings, dims)`` ints
         (``(N, tilings, dims)`` for many states), each between 0 and ``tiles``."""
-        x, single = self._states(states)
-        # (np.minimum/np.maximum: np.clip is several times slower on a single state)
-        scaled = (np.minimum(np.maximum(x, self.low), self.high) - self.low) / self.tile_width
-        coords = np.floor(scaled[:, None, :] + self.offsets).astype(np.int64)
-        return coords[0] if single else coords
+        x = self._states(states)
+        # np.minimum/np.maximum: np.clip is several times slower on a single state.
+        scaled = (np.minimum(np.maximum(x, self.low), self.high) - self.low) * self._per_width
+        # The shifted positions are never negative, so int() rounds them down, like floor.
+        return (scaled[..., None, :] + self.offsets).astype(np.int64)
 
     def active(self, states) -> tuple[np.ndarray, np.ndarray]:
         """The ``tilings`` active tile numbers of a state (value 1 each); see :class:`FeatureMap`."""
@@ -170,7 +171,7 @@ class TileCoder(FeatureMap):
         if self.hashed:
             indices = self._hash(coords)
         else:
-            indices = self._tiling_start + coords @ self._strides
+            indices = coords.dot(self._strides) + self._tiling_start
         values = self._ones if indices.ndim == 1 else np.ones(indices.shape)
         return indices, values
 
@@ -282,7 +283,9 @@ class RBFFeatures(FeatureMap):
 
     def active(self, states) -> tuple[np.ndarray, np.ndarray]:
         """Every feature is active (a bump never reaches 0); see :class:`FeatureMap`."""
-        x, single = self._states(states)
+        x = self._states(states)
+        single = x.ndim == 1
+        x = np.atleast_2d(x)
         z = (x[:, None, :] - self.centres) / self.widths
         exponent = -0.5 * np.einsum("nkd,nkd->nk", z, z)
         if self.normalized:

@@ -83,12 +83,12 @@ class LinearQ:
     def action_values(self, state) -> np.ndarray:
         """``Q(state, a)`` for every action, shape ``(n_actions,)``."""
         indices, values = self.active(state)
-        return self.weights[:, indices] @ values
+        return self.weights.take(indices, axis=1).dot(values)  # (take: faster than [:, i])
 
     def value(self, state, action: int) -> float:
         """``Q(state, action)``."""
         indices, values = self.active(state)
-        return float(self.weights[action, indices] @ values)
+        return float(self.weights[action].take(indices).dot(values))
 
     def max_value(self, state) -> float:
         """``max_a Q(state, a)``."""
@@ -204,7 +204,7 @@ class _LinearTD:
         """Learn from one transition; returns the TD error δ = target − Q(s, a)."""
         indices, values = self.Q.active(t.state)
         target = self.target(t)  # before the update: it reads the current weights
-        delta = target - float(self.Q.weights[t.action, indices] @ values)
+        delta = target - self.Q.value(t.state, t.action)
         if self.lam == 0.0:
             # No traces: only the active weights move (the fast, one-step case).
             np.add.at(self.Q.weights[t.action], indices, self.alpha * delta * values)

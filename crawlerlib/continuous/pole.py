@@ -127,7 +127,8 @@ class PoleBalance(gym.Env):
         if render_mode is not None:
             check_choice("render_mode", render_mode, RENDER_MODES)
         self.render_mode = render_mode
-        high = np.array([2 * TRACK_LIMIT, np.inf, math.pi, np.inf])
+        big = float(np.finfo(np.float32).max)  # "unbounded", as in Gymnasium's CartPole
+        high = np.array([2 * TRACK_LIMIT, big, math.pi, big])
         self.action_space = gym.spaces.Discrete(2)
         self.observation_space = gym.spaces.Box(-high, high, dtype=np.float64)
         self.state = (0.0, 0.0, math.pi if self.swing_up else 0.0, 0.0)
