@@ -1,0 +1,753 @@
+"""The learning dashboard (lessons 03–05): watch the robot learn and change α, γ, ε while it does.
+
+``cl.ui.LearningDashboard(env)`` is the paper's lab in a notebook: the robot
+drawn as it moves, its reward table filling in, the reward per step with a
+running average, and the learned gait against the best gait — while sliders
+for ε, temperature, α, γ and λ act on the running learner. Learning runs in a
+background thread (:class:`~crawlerlib.ui.runner.Runner`), so the notebook
+stays responsive; the pictures are redrawn at most 20 times a second.
+
+Tabs: *Policy* (ε-greedy with decay, Softmax, Greedy, Human trainer),
+*Algorithm* (Q-learning, SARSA, Q(λ), SARSA(λ), model-based value iteration;
+the initial Q value), *Human trainer* (move buttons, keys, record a
+demonstration and replay it into the learner), *Environment* (Simulation,
+Virtual robot, Serial robot; the Q-table stays, so a policy learned in
+simulation is tried on the robot) and *Files* (save and load the Q-table).
+
+Every button has a method: ``start()``, ``pause()``, ``step()``, ``reset()``,
+``run(steps)`` (bounded and synchronous, for notebooks run without a
+browser), ``push(action)``, ``use_environment(kind)``, ``close()``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import weakref
+from collections import deque
+
+import ipywidgets as widgets
+import numpy as np
+
+from crawlerlib.learning.agent import Agent
+from crawlerlib.learning.evaluation import greedy_cycle
+from crawlerlib.learning.experiment import Experiment, History
+from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
+from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax
+from crawlerlib.learning.qtable import QTable
+from crawlerlib.ui import svg
+from crawlerlib.ui.editor import BestGaitCache, RewardEditor
+from crawlerlib.ui.environments import (
+    BAUDRATES,
+    KINDS,
+    SERIAL,
+    SIMULATION,
+    Environments,
+    PoseDrawer,
+    serial_ports,
+)
+from crawlerlib.ui.runner import Runner
+from crawlerlib.worlds.actions import Action
+from crawlerlib.worlds.gridworld import GridWorld
+
+POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer")
+ALGORITHMS = ("Q-learning", "SARSA", "Q(λ)", "SARSA(λ)", "Model-based")
+WITH_LAMBDA = ("Q(λ)", "SARSA(λ)")
+#: Steps per second the speed slider offers; 0 means as fast as possible.
+SPEEDS = (("1", 1), ("2", 2), ("5", 5), ("10", 10), ("20", 20), ("50", 50), ("100", 100),
+          ("1000", 1000), ("max", 0))
+#: The dashboard keeps at most this many steps of the experiment's history (memory stays bounded).
+HISTORY_LIMIT = 50_000
+KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
+        "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
+_ERROR = '<span style="color:#c62828"><b>{}</b></span>'
+
+
+def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
+    """The learner (an agent observer) for an algorithm's name in :data:`ALGORITHMS`."""
+    if algorithm == "Q-learning":
+        return QLearning(Q, alpha, gamma)
+    if algorithm == "SARSA":
+        return Sarsa(Q, alpha, gamma)
+    if algorithm == "Q(λ)":
+        return QLambda(Q, alpha, gamma, lam)
+    if algorithm == "SARSA(λ)":
+        return SarsaLambda(Q, alpha, gamma, lam)
+    if algorithm == "Model-based":
+        from crawlerlib.learning.model_based import ModelBasedLearner
+
+        return ModelBasedLearner(Q, gamma=min(gamma, 0.999))
+    raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+
+
+def _default_env():
+    from crawlerlib.worlds.crawler import CrawlerSim
+
+    return CrawlerSim(noise=1.0, seed=0)
+
+
+class LearningDashboard:
+    """Learn in an environment with live controls, pictures and an environment switch.
+
+    Args:
+        env: the simulation to learn in (default: ``CrawlerSim(noise=1.0)``).
+        Q: a QTable to go on learning (default: a new one with ``initial``).
+        policy: one of :data:`POLICIES`.
+        algorithm: one of :data:`ALGORITHMS`.
+        alpha, gamma, epsilon, temperature, lam: the starting values of the sliders.
+        initial: the Q-table's initial value (used again by *reset*).
+        steps: steps per episode (the paper's lab: one episode of 300 steps).
+        speed: steps per second (``None``: as fast as possible).
+        seed: seed of the environment and the policies (reproducible runs).
+        name: a new dashboard with the same name closes this one (re-running a cell).
+        virtual_options: options of the virtual robot (e.g. ``{"move_time": 0}``).
+
+    Attributes:
+        Q, agent, learner, experiment: the learning objects (take ``lock`` to change them).
+        policies: the four policy objects, by name; ``policy`` is the one in use.
+        editor: the live reward table (:class:`RewardEditor`) with the Q-values tab.
+        runner: the background :class:`Runner`.
+        rewards: the recent rewards (for the plot).
+
+    Example::
+
+        dashboard = cl.ui.LearningDashboard(cl.CrawlerSim(noise=1.0), alpha=0.5)
+        dashboard            # show it; press Start
+        dashboard.run(300)   # or learn 300 steps without a browser
+    """
+
+    _instances: dict[str, weakref.ref] = {}
+
+    def __init__(self, env=None, *, Q=None, policy: str = "ε-greedy", algorithm: str = "Q-learning",
+                 alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.2,
+                 temperature: float = 1.0, lam: float = 0.8, initial: float = 0.0,
+                 steps: int = 300, speed: float | None = 10, seed: int | None = None,
+                 name: str = "LearningDashboard", virtual_options: dict | None = None) -> None:
+        self._close_previous(name)
+        env = _default_env() if env is None else env
+        self.name = name
+        self.lock = threading.RLock()
+        self.environments = Environments(env, virtual_options=virtual_options)
+        self.Q = Q if Q is not None else QTable(env, initial)
+        self.seed = seed
+        self.policies = {
+            "ε-greedy": EpsilonGreedy(self.Q, epsilon, seed=seed),
+            "Softmax": Softmax(self.Q, temperature, seed=None if seed is None else seed + 1),
+            "Greedy": Greedy(self.Q, seed=None if seed is None else seed + 2),
+            "Human trainer": HumanTrainer(self.Q, seed=None if seed is None else seed + 3),
+        }
+        self.learner = make_learner(algorithm, self.Q, alpha=alpha, gamma=gamma, lam=lam)
+        self.agent = Agent(self.policies[policy])
+        self.agent.add_observer(self.learner)
+        self.rewards: deque = deque(maxlen=2000)
+        self.demonstration: History | None = None
+        self._recording = False
+        self._best = BestGaitCache()
+        self._poses = PoseDrawer(env.rows, env.cols)
+        self._last_transition = None
+        self._syncing = False
+        self._rate = (time.monotonic(), 0, 0.0)  # (time, steps, steps per second) for the read-out
+        self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True)
+        self.experiment = self._new_experiment(env, steps)
+        self._build(policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed)
+        self.runner = Runner(self._step_once, self.redraw, on_error=self._show_error,
+                             on_state=self._on_runner_state, speed=speed or None, name=name)
+        LearningDashboard._instances[name] = weakref.ref(self)
+        self._closed = False
+        self.redraw()
+
+    @classmethod
+    def _close_previous(cls, name: str) -> None:
+        ref = cls._instances.pop(name, None)
+        previous = ref() if ref is not None else None
+        if previous is not None:
+            previous.close()
+
+    def _new_experiment(self, env, steps: int) -> Experiment:
+        experiment = Experiment(self.agent, env, episodes=10**9, steps=steps, seed=self.seed)
+        experiment.add_step_observer(self._on_step)
+        return experiment
+
+    # --- widgets ----------------------------------------------------------------------------
+
+    def _build(self, policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed):
+        slider = dict(continuous_update=True, style={"description_width": "90px"},
+                      layout=widgets.Layout(width="340px"))
+        # Controls
+        self.start_button = widgets.Button(description="Start", icon="play", button_style="success")
+        self.pause_button = widgets.Button(description="Pause", icon="pause")
+        self.step_button = widgets.Button(description="Step", icon="step-forward")
+        self.reset_button = widgets.Button(description="Reset", icon="undo", button_style="warning",
+                                           tooltip="forget everything learned (Q back to its initial value)")
+        self.speed_slider = widgets.SelectionSlider(options=SPEEDS, value=_nearest_speed(speed),
+                                                    description="steps/s", **slider)
+        self.learning_toggle = widgets.ToggleButton(value=True, description="Learning on",
+                                                    icon="graduation-cap",
+                                                    tooltip="off: the agent acts but nothing is learned")
+        self.episode_steps = widgets.BoundedIntText(value=steps, min=1, max=10**7,
+                                                    description="steps/episode",
+                                                    style={"description_width": "90px"},
+                                                    layout=widgets.Layout(width="190px"))
+        self.counter = widgets.HTML()
+        self.status = widgets.HTML()
+        # Policy
+        self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
+        self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
+                                                  description="ε", **slider)
+        self.decay_dropdown = widgets.Dropdown(options=("constant", "exponential", "linear"),
+                                               value="constant", description="ε decay")
+        self.decay_rate_slider = widgets.FloatLogSlider(value=0.01, base=10, min=-4, max=-0.5, step=0.1,
+                                                        description="decay rate", readout_format=".4f",
+                                                        **slider)
+        self.decay_steps_slider = widgets.IntSlider(value=1000, min=10, max=10_000, step=10,
+                                                    description="decay steps", **slider)
+        self.temperature_slider = widgets.FloatLogSlider(value=temperature, base=10, min=-2, max=2,
+                                                         step=0.05, description="temperature",
+                                                         readout_format=".2f", **slider)
+        self.evaluate_button = widgets.Button(
+            description="Evaluate greedily", icon="check",
+            tooltip="Greedy policy and learning off: how good is what was learned?")
+        # Algorithm
+        self.algorithm_dropdown = widgets.Dropdown(options=ALGORITHMS, value=algorithm,
+                                                   description="algorithm")
+        self.alpha_slider = widgets.FloatSlider(value=alpha, min=0.01, max=1, step=0.01,
+                                                description="α", **slider)
+        self.gamma_slider = widgets.FloatSlider(value=gamma, min=0, max=0.99, step=0.01,
+                                                description="γ", **slider)
+        self.lambda_slider = widgets.FloatSlider(value=lam, min=0, max=1, step=0.01,
+                                                 description="λ", **slider)
+        self.initial_field = widgets.FloatText(value=initial, description="initial Q",
+                                               tooltip="the Q-table's value after Reset (high: optimistic)",
+                                               style={"description_width": "90px"},
+                                               layout=widgets.Layout(width="200px"))
+        # Human trainer
+        self.move_buttons = {a: widgets.Button(description=f"{a.name.capitalize()} {arrow}",
+                                               layout=widgets.Layout(width="90px"))
+                             for a, arrow in zip(Action, "↑↓←→")}
+        self.greedy_button = widgets.Button(description="Greedy", layout=widgets.Layout(width="90px"))
+        self.keys_field = widgets.Text(placeholder="click here, then type w a s d (g: greedy)",
+                                       description="keys", continuous_update=True,
+                                       layout=widgets.Layout(width="340px"))
+        self.record_toggle = widgets.ToggleButton(description="Record", icon="circle",
+                                                  tooltip="record the moves as a demonstration")
+        self.replay_button = widgets.Button(description="Replay into learner", icon="repeat")
+        self.demo_label = widgets.HTML("no demonstration recorded")
+        # Environment
+        self.environment_buttons = widgets.ToggleButtons(options=KINDS, value=SIMULATION)
+        self.port_dropdown = widgets.Combobox(options=tuple(serial_ports()), description="port",
+                                              placeholder="/dev/ttyUSB0 or COM3", ensure_option=False)
+        self.refresh_ports_button = widgets.Button(description="", icon="refresh",
+                                                   tooltip="list the ports again",
+                                                   layout=widgets.Layout(width="40px"))
+        self.baud_dropdown = widgets.Dropdown(options=BAUDRATES, value=19200, description="baud")
+        self.connect_button = widgets.Button(description="Connect", icon="plug")
+        self.disconnect_button = widgets.Button(description="Disconnect", icon="power-off")
+        self.environment_status = widgets.HTML()
+        # Files
+        self.q_path_field = widgets.Text(value="q_table.npz", description="Q-table file",
+                                         style={"description_width": "90px"})
+        self.save_q_button = widgets.Button(description="Save Q", icon="save")
+        self.load_q_button = widgets.Button(description="Load Q", icon="folder-open")
+        # Views
+        self.robot_view = widgets.HTML()
+        self.reward_plot = widgets.HTML()
+        self.gait_view = widgets.HTML()
+
+        self._wire()
+        tabs = widgets.Tab(children=[
+            widgets.VBox([self.policy_dropdown, self.epsilon_slider, self.decay_dropdown,
+                          self.decay_rate_slider, self.decay_steps_slider, self.temperature_slider,
+                          self.evaluate_button]),
+            widgets.VBox([self.algorithm_dropdown, self.alpha_slider, self.gamma_slider, self.lambda_slider,
+                          self.initial_field]),
+            widgets.VBox([widgets.HBox([widgets.HTML(layout=widgets.Layout(width="94px")),
+                                        self.move_buttons[Action.UP]]),
+                          widgets.HBox([self.move_buttons[Action.LEFT], self.greedy_button,
+                                        self.move_buttons[Action.RIGHT]]),
+                          widgets.HBox([widgets.HTML(layout=widgets.Layout(width="94px")),
+                                        self.move_buttons[Action.DOWN]]),
+                          self.keys_field,
+                          widgets.HBox([self.record_toggle, self.replay_button, self.demo_label])]),
+            widgets.VBox([self.environment_buttons,
+                          widgets.HBox([self.port_dropdown, self.refresh_ports_button, self.baud_dropdown]),
+                          widgets.HBox([self.connect_button, self.disconnect_button]),
+                          self.environment_status]),
+            widgets.VBox([self.q_path_field, widgets.HBox([self.save_q_button, self.load_q_button])]),
+        ])
+        for i, title in enumerate(("Policy", "Algorithm", "Human trainer", "Environment", "Files")):
+            tabs.set_title(i, title)
+        self.tabs = tabs
+        controls = widgets.HBox([self.start_button, self.pause_button, self.step_button, self.reset_button,
+                                 self.learning_toggle])
+        settings = widgets.HBox([self.speed_slider, self.episode_steps])
+        pictures = widgets.HBox([widgets.VBox([self.robot_view, self.reward_plot, self.gait_view]),
+                                 self.editor.widget])
+        self.widget = widgets.VBox([controls, settings, self.counter, self.status, tabs, pictures])
+        self._update_enabled()
+
+    def _wire(self) -> None:
+        """Connect the widgets to the methods (each callback is one line)."""
+        self.start_button.on_click(lambda _: self.start())
+        self.pause_button.on_click(lambda _: self.pause())
+        self.step_button.on_click(lambda _: self._guard(self.step))
+        self.reset_button.on_click(lambda _: self.reset())
+        self.speed_slider.observe(lambda c: setattr(self.runner, "speed", c["new"] or None), "value")
+        self.learning_toggle.observe(lambda c: self.set_learning(c["new"]), "value")
+        self.episode_steps.observe(lambda c: setattr(self.experiment, "steps", c["new"]), "value")
+        self.policy_dropdown.observe(lambda c: self._guard(self.set_policy, c["new"]), "value")
+        self.epsilon_slider.observe(lambda c: self._guard(self._set_epsilon, c["new"]), "value")
+        self.decay_dropdown.observe(lambda c: self._guard(self._set_policy_value, "decay", c["new"]), "value")
+        self.decay_rate_slider.observe(lambda c: self._guard(self._set_policy_value, "decay_rate", c["new"]),
+                                       "value")
+        self.decay_steps_slider.observe(
+            lambda c: self._guard(self._set_policy_value, "decay_steps", c["new"]), "value")
+        self.temperature_slider.observe(lambda c: self._guard(self._set_temperature, c["new"]), "value")
+        self.evaluate_button.on_click(lambda _: self.evaluate_greedily())
+        self.algorithm_dropdown.observe(lambda c: self._guard(self.set_algorithm, c["new"]), "value")
+        for name, widget in (("alpha", self.alpha_slider), ("gamma", self.gamma_slider),
+                             ("lam", self.lambda_slider)):
+            widget.observe(lambda c, n=name: self._guard(self._set_learner_value, n, c["new"]), "value")
+        for action, button in self.move_buttons.items():
+            button.on_click(lambda _, a=action: self._guard(self.push, a))
+        self.greedy_button.on_click(lambda _: self._guard(self.push, "greedy"))
+        self.keys_field.observe(self._on_keys, "value")
+        self.record_toggle.observe(lambda c: self.record(c["new"]), "value")
+        self.replay_button.on_click(lambda _: self._guard(self.replay_demonstration))
+        self.environment_buttons.observe(self._on_environment_button, "value")
+        self.refresh_ports_button.on_click(lambda _: self.refresh_ports())
+        self.connect_button.on_click(
+            lambda _: self._guard(self.use_environment, SERIAL, port=self.port_dropdown.value,
+                                  baudrate=self.baud_dropdown.value))
+        self.disconnect_button.on_click(lambda _: self._guard(self.use_environment, SIMULATION))
+        self.save_q_button.on_click(lambda _: self._guard(self.save_q, self.q_path_field.value))
+        self.load_q_button.on_click(lambda _: self._guard(self.load_q, self.q_path_field.value))
+
+    def _update_enabled(self) -> None:
+        """Grey out the sliders that do nothing with the current policy and algorithm."""
+        policy, algorithm = self.policy_dropdown.value, self.algorithm_dropdown.value
+        epsilon_widgets = (self.epsilon_slider, self.decay_dropdown, self.decay_rate_slider,
+                           self.decay_steps_slider)
+        for widget in epsilon_widgets:
+            widget.disabled = policy != "ε-greedy"
+        self.temperature_slider.disabled = policy != "Softmax"
+        self.alpha_slider.disabled = algorithm == "Model-based"
+        self.lambda_slider.disabled = algorithm not in WITH_LAMBDA
+        serial = self.environment_buttons.value == SERIAL
+        for widget in (self.port_dropdown, self.refresh_ports_button, self.baud_dropdown,
+                       self.connect_button):
+            widget.disabled = not serial
+        self.disconnect_button.disabled = not self.environments.connected
+
+    def _repr_mimebundle_(self, **kwargs):
+        bundle = self.widget._repr_mimebundle_(**kwargs)
+        bundle["text/plain"] = repr(self)
+        return bundle
+
+    def __repr__(self) -> str:
+        return (f"LearningDashboard({self.environments.kind}, {self.algorithm_dropdown.value}, "
+                f"{self.policy_dropdown.value}, {self.experiment.total_steps} steps)")
+
+    # --- messages ---------------------------------------------------------------------------
+
+    def _guard(self, method, *args, **kwargs):
+        """Call a method for a widget: a mistake shows in the status line, not as a traceback."""
+        try:
+            return method(*args, **kwargs)
+        except Exception as error:  # noqa: BLE001 - every error a student causes must be visible
+            self._show_error(error)
+            return None
+
+    def _show_error(self, error: BaseException) -> None:
+        self.status.value = _ERROR.format(svg.escape(f"{type(error).__name__}: {error}"))
+
+    def _say(self, message: str) -> None:
+        self.status.value = svg.escape(message)
+
+    def _on_runner_state(self, state: str) -> None:
+        if state == "running":
+            self._say(f"learning in the {self.environments.kind.lower()} …")
+        elif state == "paused" and self.runner.error is None:
+            self._say(f"paused after step {self.experiment.total_steps}")
+
+    # --- running ----------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Learn in the background until Pause (the sliders act while it runs)."""
+        if self._closed:
+            raise RuntimeError("this dashboard was closed; make a new one")
+        self.runner.start()
+
+    def pause(self) -> None:
+        """Stop after the current step (what was learned stays)."""
+        self.runner.pause()
+        self.redraw()
+
+    @property
+    def running(self) -> bool:
+        return self.runner.running
+
+    def step(self):
+        """Pause, take exactly one step and redraw; returns the step's record (``None`` if none)."""
+        self.runner.pause()
+        record = self._step_once()
+        self.redraw()
+        return record
+
+    def run(self, steps: int) -> int:
+        """Take ``steps`` steps now, in this thread, then redraw; returns the steps taken.
+
+        For notebooks executed without a browser (and tests): bounded, and an
+        error is raised after it is shown in the status line. Stops early when
+        the human trainer has no move queued.
+        """
+        self.runner.pause()
+        taken = 0
+        try:
+            for _ in range(int(steps)):
+                if self._step_once() is None:
+                    break
+                taken += 1
+                if self.runner.throttle.ready():
+                    self.redraw()
+        except Exception as error:
+            self._show_error(error)
+            raise
+        finally:
+            self.redraw()
+        return taken
+
+    def _step_once(self):
+        """One step of the experiment, under the lock; ``None`` when the human trainer waits."""
+        with self.lock:
+            policy = self.agent.policy
+            human = isinstance(policy, HumanTrainer)
+            if human and not policy.queue and self.agent._next_action is None:
+                record = None  # nothing to do until a move is pushed
+            else:
+                try:
+                    record = self._human_step(policy) if human else self.experiment.step()
+                except Exception:
+                    # Start the next step with a fresh episode: a robot is asked where it is.
+                    self.experiment.set_env(self.experiment.env)
+                    raise
+        if record is None:
+            time.sleep(0.02)
+        return record
+
+    def _human_step(self, trainer: HumanTrainer):
+        """A step with the human trainer's queued move.
+
+        An on-policy learner (SARSA) wants the next action before it learns; if
+        no next move is queued yet, the greedy action stands in for it, and the
+        person's next push still decides what the robot really does next.
+        """
+        queued = len(trainer.queue) - (0 if self.agent._next_action is not None else 1)
+        trainer.fallback = self.policies["Greedy"]
+        try:
+            record = self.experiment.step()
+        finally:
+            trainer.fallback = None
+        if queued <= 0:
+            self.agent._next_action = None
+        return record
+
+    def _on_step(self, experiment, record) -> None:
+        """Step observer (runs inside the step, under the lock): feed the views."""
+        transition = record.transition
+        if record.step == 1:
+            self._poses.begin_episode()
+        self._poses.advance(0.0 if transition.info.get("invalid_action") else transition.reward)
+        self.rewards.append(float(transition.reward))
+        self.editor.record(transition, redraw=False)
+        self._last_transition = transition
+        if self._recording and self.demonstration is not None:
+            self.demonstration.append(record.episode, transition, record.td_error,
+                                      getattr(self.agent.policy, "epsilon", np.nan))
+        history = experiment.history
+        if len(history) > HISTORY_LIMIT:
+            _trim(history, HISTORY_LIMIT // 2)
+
+    def reset(self) -> None:
+        """Pause and forget everything learned: Q back to its initial value, a fresh episode."""
+        self.runner.pause()
+        with self.lock:
+            self.Q.reset(float(self.initial_field.value))
+            for policy in self.policies.values():
+                if isinstance(policy, HumanTrainer):
+                    policy.clear()
+            eps = self.policies["ε-greedy"]
+            eps.epsilon = self.epsilon_slider.value
+            eps.decay = eps.decay  # restart a linear decay from the slider's ε
+            self._replace_learner(self.algorithm_dropdown.value)
+            self.experiment = self._new_experiment(self.environments.env, self.episode_steps.value)
+            self.rewards.clear()
+            self._last_transition = None
+            self._poses.begin_episode()
+            world = self.editor.world
+            world.rewards[...] = 0.0
+            self.editor.observed[...] = False
+            self.editor.current = None
+        self._say("reset: everything learned is forgotten")
+        self.redraw()
+
+    def close(self) -> None:
+        """Stop the runner, disconnect any robot and close the widgets."""
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        self.runner.stop()
+        try:
+            self.environments.close()
+        finally:
+            self.widget.close()
+
+    # --- policy and algorithm ---------------------------------------------------------------
+
+    @property
+    def policy(self):
+        return self.agent.policy
+
+    def set_policy(self, name: str) -> None:
+        """Act with another policy (its parameters come from its sliders)."""
+        if name not in self.policies:
+            raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {name!r}")
+        with self.lock:
+            self.agent.policy = self.policies[name]
+            self.agent._next_action = None  # the new policy chooses the next action itself
+        self._sync(self.policy_dropdown, name)
+        self._update_enabled()
+
+    def _set_epsilon(self, value: float) -> None:
+        policy = self.policies["ε-greedy"]
+        policy.epsilon = value
+        policy.decay = policy.decay  # a linear decay starts again from the new ε
+
+    def _set_policy_value(self, name: str, value) -> None:
+        setattr(self.policies["ε-greedy"], name, value)
+
+    def _set_temperature(self, value: float) -> None:
+        self.policies["Softmax"].temperature = value
+
+    def set_algorithm(self, name: str) -> None:
+        """Learn with another algorithm from now on (the Q-table stays)."""
+        with self.lock:
+            self._replace_learner(name)
+        self._sync(self.algorithm_dropdown, name)
+        self._update_enabled()
+
+    def _replace_learner(self, name: str) -> None:
+        learner = make_learner(name, self.Q, alpha=self.alpha_slider.value, gamma=self.gamma_slider.value,
+                               lam=self.lambda_slider.value)
+        if self.learner in self.agent.observers:
+            self.agent.remove_observer(self.learner)
+            self.agent.add_observer(learner)
+            self.agent._next_action = None
+        self.learner = learner
+
+    def _set_learner_value(self, name: str, value: float) -> None:
+        if name == "gamma" and self.algorithm_dropdown.value == "Model-based":
+            value = min(value, 0.999)
+        if hasattr(self.learner, name):
+            setattr(self.learner, name, value)
+
+    def set_learning(self, on: bool) -> None:
+        """Learning on: the learner watches every step; off: the agent only acts."""
+        with self.lock:
+            watching = self.learner in self.agent.observers
+            if on and not watching:
+                self.agent.add_observer(self.learner)
+                if hasattr(self.learner, "begin_episode"):
+                    self.learner.begin_episode()  # no traces from before the pause in learning
+            elif not on and watching:
+                self.agent.remove_observer(self.learner)
+            self.agent._next_action = None
+        self._sync(self.learning_toggle, bool(on))
+        self.learning_toggle.description = "Learning on" if on else "Learning off"
+        self.learning_toggle.button_style = "" if on else "danger"
+
+    @property
+    def learning(self) -> bool:
+        return self.learner in self.agent.observers
+
+    def evaluate_greedily(self) -> None:
+        """Greedy policy and learning off: what has the robot learned? (Then switch learning on again.)"""
+        self.set_learning(False)
+        self.set_policy("Greedy")
+        self._say("evaluating: greedy policy, learning off — press Start")
+
+    def _sync(self, widget, value) -> None:
+        """Show a value in a widget without calling its callback again."""
+        if widget.value != value:
+            self._syncing = True
+            try:
+                widget.value = value
+            finally:
+                self._syncing = False
+
+    # --- human trainer ----------------------------------------------------------------------
+
+    def push(self, action) -> None:
+        """Queue a move for the human trainer (switching to it) and, when paused, take it now."""
+        if self.policy_dropdown.value != "Human trainer":
+            self.set_policy("Human trainer")
+        self.policies["Human trainer"].push(action)
+        if not self.runner.running:
+            self.step()
+
+    def _on_keys(self, change) -> None:
+        text = change["new"]
+        if not text:
+            return
+        for key in text.lower():
+            if key in KEYS:
+                self._guard(self.push, KEYS[key])
+        self.keys_field.value = ""
+
+    def record(self, on: bool = True) -> None:
+        """Start (or stop) recording a demonstration: every step from now on is kept."""
+        with self.lock:
+            if on and not self._recording:
+                self.demonstration = History()
+            self._recording = bool(on)
+        self._sync(self.record_toggle, bool(on))
+        self._show_demonstration()
+
+    def replay_demonstration(self) -> int:
+        """Let the learner learn from the recorded demonstration again; returns its length."""
+        if self.demonstration is None or len(self.demonstration) == 0:
+            raise ValueError("no demonstration recorded yet: press Record, make some moves, "
+                             "press Record again")
+        with self.lock:
+            count = self.demonstration.replay_into(self.learner)
+        self._say(f"replayed {count} demonstrated steps into the {self.algorithm_dropdown.value} learner")
+        self.redraw()
+        return count
+
+    def _show_demonstration(self) -> None:
+        length = 0 if self.demonstration is None else len(self.demonstration)
+        state = "recording · " if self._recording else ""
+        self.demo_label.value = f"{state}demonstration: {length} steps"
+
+    # --- environments and files -------------------------------------------------------------
+
+    def _on_environment_button(self, change) -> None:
+        if self._syncing:
+            return
+        if change["new"] == SERIAL:  # wait for Connect
+            self.refresh_ports()
+            self.environment_status.value = "choose the port and the baud rate, then press Connect"
+            self._update_enabled()
+            return
+        self._guard(self.use_environment, change["new"])
+
+    def refresh_ports(self) -> list[str]:
+        ports = serial_ports()
+        self.port_dropdown.options = tuple(ports)
+        if ports and not self.port_dropdown.value:
+            self.port_dropdown.value = ports[0]
+        return ports
+
+    def use_environment(self, kind: str, *, port: str | None = None, baudrate: int = 19200):
+        """Switch to Simulation, Virtual robot or Serial robot, keeping the Q-table.
+
+        The run pauses (press Start to go on). Robot errors show in the status lines.
+        """
+        self.runner.pause()
+        self.environment_status.value = f"switching to {svg.escape(kind)} …"
+        try:
+            with self.lock:
+                env = self.environments.use(kind, port=port, baudrate=baudrate)
+                if (env.rows, env.cols) != (self.Q.rows, self.Q.cols):
+                    self.environments.disconnect()
+                    raise ValueError(f"the {kind} is {env.rows} × {env.cols} but the Q-table is "
+                                     f"{self.Q.rows} × {self.Q.cols}")
+                self.experiment.set_env(env)
+                self._poses = PoseDrawer(env.rows, env.cols)
+                self._last_transition = None
+                self.editor.world.rewards[...] = 0.0  # a new body: its reward table starts empty
+                self.editor.observed[...] = False
+                self.editor.current = None
+        except Exception as error:
+            self.environment_status.value = _ERROR.format(svg.escape(error))
+            self._sync(self.environment_buttons, self.environments.kind)
+            self._update_enabled()
+            self.redraw()
+            raise
+        self._sync(self.environment_buttons, self.environments.kind)
+        self.environment_status.value = svg.escape(f"now in the {self.environments.kind.lower()}: {env!r}")
+        self._say(f"{self.environments.kind}: the Q-table is kept. Press Start "
+                  f"(Evaluate greedily first to see what was learned).")
+        self._update_enabled()
+        self.redraw()
+        return env
+
+    @property
+    def env(self):
+        return self.experiment.env
+
+    def save_q(self, path) -> None:
+        """Save the Q-table (``.npz``)."""
+        with self.lock:
+            written = self.Q.save(path)
+        self._say(f"Q-table saved to {written}")
+
+    def load_q(self, path) -> None:
+        """Load a Q-table into this one (same grid size); learning goes on from it."""
+        loaded = QTable.load(path, self.env)
+        with self.lock:
+            self.Q.values[...] = loaded.values
+        self._say(f"Q-table loaded from {path}")
+        self.redraw()
+
+    # --- drawing ----------------------------------------------------------------------------
+
+    def redraw(self) -> None:
+        """Draw every picture from the current state (the runner calls this ≤ 20 times a second)."""
+        with self.lock:
+            env, transition = self.env, self._last_transition
+            poses = self._poses.poses(env, transition)
+            world = self.environments.model_world()
+            learned = greedy_cycle(self.Q, world, start=env.state) if world is not None else None
+            best = self._best(world) if world is not None else None
+            rewards = list(self.rewards)
+            editor_frame = self.editor.frame()
+            counter = self._counter_text()
+        speed = self.runner.speed
+        duration = 0.0 if speed is None or speed > 10 else min(0.6, 0.8 / speed)
+        note = "" if transition is None else (
+            f"last move {Action(transition.action).name}: reward {svg.number(transition.reward)}")
+        if poses:
+            self.robot_view.value = svg.robot(poses, duration=duration, note=note)
+        self.reward_plot.value = svg.reward_plot(rewards)
+        self.gait_view.value = svg.gait_bars(learned, best)
+        self.editor.picture.value = editor_frame
+        self.counter.value = counter
+        if self._recording or self.demonstration is not None:
+            self._show_demonstration()
+
+    def _counter_text(self) -> str:
+        experiment = self.experiment
+        now = time.monotonic()
+        then, steps_then, rate = self._rate
+        if now - then >= 1.0:
+            rate = (experiment.total_steps - steps_then) / (now - then)
+            self._rate = (now, experiment.total_steps, rate)
+        policy = self.agent.policy
+        epsilon = f" · ε now {policy.epsilon:.3f}" if isinstance(policy, EpsilonGreedy) else ""
+        waiting = (f" · {policy.waiting} moves queued" if isinstance(policy, HumanTrainer) else "")
+        return (f"<b>step {experiment.total_steps}</b> · episode {experiment.episode + 1}, "
+                f"step {experiment.step_in_episode} · {rate:.0f} steps/s{epsilon}{waiting}")
+
+
+def _nearest_speed(speed: float | None) -> int:
+    """The speed slider's option closest to ``speed`` (0: as fast as possible)."""
+    if not speed:
+        return 0
+    return min((value for _, value in SPEEDS if value), key=lambda value: abs(value - speed))
+
+
+def _trim(history: History, keep: int) -> None:
+    """Keep only the last ``keep`` steps of a history (the dashboard may run for hours)."""
+    for name in ("episode", "state", "action", "reward", "next_state", "terminated", "truncated",
+                 "td_error", "epsilon"):
+        del getattr(history, name)[:-keep]

@@ -1,0 +1,193 @@
+"""The dashboard's environment switch: Simulation | Virtual robot | Serial robot.
+
+:class:`Environments` holds the simulation and at most one robot connection,
+and hands out the environment to learn in. Switching never touches the agent:
+the dashboard keeps its Q-table and calls ``experiment.set_env(env)``, so a
+policy learned in simulation is tried on the robot and learning goes on there
+(the paper's experiment). No widgets here: the dashboard's buttons call these
+methods, and tests and notebooks can call them too.
+
+:func:`robot_poses` gives the poses to draw for any environment: the
+simulator's own, or — for a grid world or a real robot, which have no body to
+measure — the simulated crawler's pose in the same cell.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crawlerlib.worlds.crawler import CrawlerSim
+from crawlerlib.worlds.crawler_physics import SURFACES, joint_angles, joint_path, poses_along
+
+SIMULATION, VIRTUAL, SERIAL = "Simulation", "Virtual robot", "Serial robot"
+KINDS = (SIMULATION, VIRTUAL, SERIAL)
+BAUDRATES = (9600, 19200, 38400, 57600, 115200)
+
+
+def serial_ports() -> list[str]:
+    """The serial ports of this computer (device names), or ``[]`` if none or no pyserial."""
+    try:
+        from crawlerlib.robot.ports import list_ports
+
+        return [port.device for port in list_ports()]
+    except Exception:  # noqa: BLE001 - a port list is only a convenience
+        return []
+
+
+def open_robot(port: str, baudrate: int = 19200, **options):
+    """A :class:`~crawlerlib.robot.environment.CrawlerRobot` on ``port`` (raises ``RobotError``)."""
+    from crawlerlib.robot.environment import CrawlerRobot
+
+    return CrawlerRobot(port, baudrate, **options)
+
+
+def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.0,
+                        seed: int | None = None, **robot_options):
+    """Start a virtual robot (a pty, or TCP where there are no ptys) and connect to it.
+
+    Returns:
+        ``(virtual_robot, env)``: stop the first and close the second when done.
+    """
+    import os
+
+    from crawlerlib.robot.virtual import VirtualRobot
+
+    transport = "pty" if os.name == "posix" else "tcp"
+    robot = VirtualRobot(world, transport=transport, move_time=move_time, noise=noise, seed=seed)
+    robot.start()
+    try:
+        env = open_robot(robot.url, 19200, **robot_options)
+    except BaseException:
+        robot.stop()
+        raise
+    return robot, env
+
+
+class Environments:
+    """The simulation, and at most one robot connection at a time.
+
+    Args:
+        simulation: the environment of the *Simulation* setting (CrawlerSim, GridWorld, ...).
+        virtual_options: keyword arguments for :func:`start_virtual_robot`
+            (e.g. ``move_time=0`` in tests).
+
+    Attributes:
+        kind: ``"Simulation"``, ``"Virtual robot"`` or ``"Serial robot"``.
+        env: the environment of that kind.
+    """
+
+    def __init__(self, simulation, *, virtual_options: dict | None = None) -> None:
+        self.simulation = simulation
+        self.virtual_options = dict(virtual_options or {})
+        self.kind = SIMULATION
+        self.env = simulation
+        self.virtual = None  # the VirtualRobot while one runs
+
+    def use(self, kind: str, *, port: str | None = None, baudrate: int = 19200):
+        """Switch to ``kind`` and return its environment (a robot is connected on the way)."""
+        if kind == SIMULATION:
+            self.disconnect()
+        elif kind == VIRTUAL:
+            self.disconnect()
+            self.virtual, self.env = start_virtual_robot(**self.virtual_options)
+            self.kind = VIRTUAL
+        elif kind == SERIAL:
+            if not port:
+                raise ValueError("choose the robot's serial port first (e.g. /dev/ttyUSB0 or COM3)")
+            robot = open_robot(port, int(baudrate))  # open first: a failure keeps the old environment
+            self.disconnect()
+            self.env, self.kind = robot, SERIAL
+        else:
+            raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+        return self.env
+
+    def disconnect(self):
+        """Close the robot connection (if any) and go back to the simulation."""
+        if self.env is not self.simulation:
+            try:
+                self.env.close()
+            finally:
+                self.env, self.kind = self.simulation, SIMULATION
+        if self.virtual is not None:
+            virtual, self.virtual = self.virtual, None
+            virtual.stop()
+        return self.env
+
+    def close(self) -> None:
+        self.disconnect()
+
+    @property
+    def connected(self) -> bool:
+        """A robot (virtual or serial) is in use."""
+        return self.env is not self.simulation
+
+    def model_world(self):
+        """The reward table to compare gaits on: the simulation's expected rewards, or
+        for a robot the mean rewards it has reported so far."""
+        env = self.env
+        if hasattr(env, "observed_gridworld"):
+            return env.observed_gridworld()
+        if hasattr(env, "to_gridworld"):
+            return env.to_gridworld()
+        return None
+
+    def __repr__(self) -> str:
+        return f"Environments({self.kind}: {self.env!r})"
+
+
+class PoseDrawer:
+    """Poses to draw for any grid environment: the simulator's own, or a stand-in crawler's.
+
+    A grid world or a real robot has no body to measure, so its moves are shown
+    on a simulated crawler of the same size, moved forward by the rewards (read
+    as encoder ticks): call :meth:`advance` after every step.
+    """
+
+    def __init__(self, rows: int, cols: int) -> None:
+        self.stand_in = CrawlerSim(rows, cols) if 2 <= rows <= 100 and 2 <= cols <= 100 else None
+        self.body_x = 0.0
+        self._moved = 0.0
+
+    def begin_episode(self) -> None:
+        self.body_x, self._moved = 0.0, 0.0
+
+    def advance(self, reward: float) -> None:
+        """The body moved by ``reward`` encoder ticks (for environments without a body)."""
+        tick = self.stand_in.geometry.tick_length if self.stand_in is not None else 0.1
+        self._moved = float(reward) * tick
+        self.body_x += self._moved
+
+    def poses(self, env, transition=None) -> list:
+        """The poses of the last move (one pose when nothing moved); ``[]`` if it cannot be drawn."""
+        if isinstance(env, CrawlerSim):
+            return list(env.last_poses)
+        sim = self.stand_in
+        if sim is None or (env.rows, env.cols) != (sim.rows, sim.cols):
+            return []
+        shoulder, elbow = joint_angles(sim.geometry, sim.rows, sim.cols)
+        surface = SURFACES["tar"]
+
+        def angles(state):
+            row, col = divmod(int(state), sim.cols)
+            return np.array([shoulder[row], elbow[col]])
+
+        if transition is None:
+            return poses_along(sim.geometry, angles(env.state), self.body_x, surface)
+        start = self.body_x - self._moved
+        path = joint_path(angles(transition.state), angles(transition.next_state), 6)
+        poses = poses_along(sim.geometry, path, start, surface)
+        # The stand-in's own physics would move differently: spread the observed move over the path.
+        shift = np.linspace(0.0, self._moved, len(poses)) - np.array([p.body_x - start for p in poses])
+        return [_shifted(p, dx) for p, dx in zip(poses, shift)]
+
+
+def _shifted(pose, dx: float):
+    """A pose moved ``dx`` cm forward."""
+    from dataclasses import replace
+
+    def move(point):
+        return (point[0] + dx, point[1])
+
+    return replace(pose, body_x=pose.body_x + dx, rear_wheel=move(pose.rear_wheel),
+                   front_wheel=move(pose.front_wheel), shoulder=move(pose.shoulder),
+                   elbow=move(pose.elbow), tip=move(pose.tip))
