@@ -15,9 +15,12 @@ from __future__ import annotations
 import importlib
 
 from crawlerlib.learning.agent import Agent, Transition
+from crawlerlib.learning.batch import BatchResult, batch_run
+from crawlerlib.learning.checkpoint import Checkpoint, resume_qtable
 from crawlerlib.learning.evaluation import Gait, GaitTracker, best_gait, greedy_cycle, steps_to_hold
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import ExpectedSarsa, QLambda, QLearning, Sarsa, SarsaLambda
+from crawlerlib.learning.model_based import ModelBasedLearner
 from crawlerlib.learning.planning import Sweep, value_iteration, value_iteration_sweeps
 from crawlerlib.learning.policies import (
     EpsilonGreedy,
@@ -29,6 +32,7 @@ from crawlerlib.learning.policies import (
 )
 from crawlerlib.learning.qtable import QTable, QTableFileError
 from crawlerlib.worlds.actions import Action
+from crawlerlib.worlds.crawler import CrawlerSim
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.gridworld_files import GridWorldFileError, load_gridworld, save_gridworld
 from crawlerlib.worlds.labels import cell_label, parse_cell
@@ -39,14 +43,31 @@ __version__ = "0.1.0"
 
 # Public names that live in modules with heavier or optional imports: loaded on first use.
 _LAZY = {
-    # name: module
+    # the serial robot (imports pyserial when it connects)
+    "CrawlerRobot": "crawlerlib.robot.environment",
+    "VirtualRobot": "crawlerlib.robot.virtual",
+    "RobotError": "crawlerlib.robot.errors",
+    "RobotTimeout": "crawlerlib.robot.errors",
+    "ProtocolError": "crawlerlib.robot.errors",
+    "RobotDisconnected": "crawlerlib.robot.errors",
+    "PortError": "crawlerlib.robot.errors",
+    "list_ports": "crawlerlib.robot.ports",
+    # lesson 07: continuous problems and function approximation
+    "MountainCar": "crawlerlib.continuous",
+    "PoleBalance": "crawlerlib.continuous",
+    "TileCoder": "crawlerlib.continuous",
+    "RBFFeatures": "crawlerlib.continuous",
+    "LinearQ": "crawlerlib.continuous",
+    "LinearSarsaLambda": "crawlerlib.continuous",
+    "LinearQLearning": "crawlerlib.continuous",
 }
+_SUBPACKAGES = ("ui", "plots", "robot", "lessons", "continuous")
 
 
 def __getattr__(name: str):
     module = _LAZY.get(name)
     if module is None:
-        if name in ("ui", "plots", "robot"):
+        if name in _SUBPACKAGES:
             return importlib.import_module(f"crawlerlib.{name}")
         raise AttributeError(f"module 'crawlerlib' has no attribute {name!r}")
     value = getattr(importlib.import_module(module), name)
@@ -55,4 +76,4 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY) | {"ui", "plots", "robot"})
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBPACKAGES))
