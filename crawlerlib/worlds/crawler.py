@@ -118,12 +118,7 @@ class CrawlerSim(GridEnv):
     ) -> None:
         super().__init__(check_int("rows", rows, 2, 100), check_int("cols", cols, 2, 100),
                          start=start, max_steps=max_steps, render_mode=render_mode)
-        if geometry is None:
-            geometry = CrawlerGeometry()
-        if not isinstance(geometry, CrawlerGeometry):
-            raise ValueError(f"geometry must be a CrawlerGeometry, got {geometry!r}")
-        _check_reach(geometry, self.rows, self.cols)
-        self.geometry = geometry
+        self._geometry = _check_geometry(geometry, self.rows, self.cols)
         self.noise = noise
         self._base_surface = check_choice("surface", surface, tuple(SURFACES))
         self._surface = self._base_surface
@@ -141,6 +136,16 @@ class CrawlerSim(GridEnv):
         self._refresh_tables()
 
     # --- settings that change the reward table ----------------------------------------------
+
+    @property
+    def geometry(self) -> CrawlerGeometry:
+        """The robot's shape (a frozen :class:`CrawlerGeometry`; assign a new one to change it)."""
+        return self._geometry
+
+    @geometry.setter
+    def geometry(self, value: CrawlerGeometry) -> None:
+        self._geometry = _check_geometry(value, self.rows, self.cols)
+        self._refresh_tables()
 
     @property
     def noise(self) -> float:
@@ -235,7 +240,10 @@ class CrawlerSim(GridEnv):
         if self.surface_change_at is not None and self.steps == self.surface_change_at:
             self._switch_surface("grass")
         self._last_move, self._last_poses = None, None
-        return super().step(action)
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.record_poses:
+            info["poses"] = self.last_poses
+        return obs, reward, terminated, truncated, info
 
     def _move(self, state: int, action: int) -> tuple[int, float, bool, dict]:
         reward = self._ticks[state, action]
@@ -244,8 +252,6 @@ class CrawlerSim(GridEnv):
         self._last_move = (state, action, self.body_x, self._surface)
         self.body_x += self._cm[state, action]
         extra = {"displacement_cm": float(self._cm[state, action]), "surface": self._surface}
-        if self.record_poses:
-            extra["poses"] = self.last_poses
         return int(self.successor[state, action]), float(reward), False, extra
 
     # --- poses, for drawing -----------------------------------------------------------------
@@ -287,14 +293,20 @@ class CrawlerSim(GridEnv):
                 f"surface={self._surface!r}, invert_encoder={self._invert})")
 
 
-def _check_reach(geometry: CrawlerGeometry, rows: int, cols: int) -> None:
-    """The model needs the tip ahead of the rear axle (the body pivots about it)."""
+def _check_geometry(geometry: CrawlerGeometry | None, rows: int, cols: int) -> CrawlerGeometry:
+    """The geometry (default: the calibrated one), with the tip ahead of the rear axle in
+    every cell: the model needs that, since the body pivots about the rear axle."""
+    if geometry is None:
+        return CrawlerGeometry()
+    if not isinstance(geometry, CrawlerGeometry):
+        raise ValueError(f"geometry must be a CrawlerGeometry, got {geometry!r}")
     shoulder, elbow = joint_angles(geometry, rows, cols)
     tip_x = arm_points(geometry, shoulder[:, None], elbow[None, :])[1][..., 0]
     if np.any(tip_x <= 0):
         row, col = np.argwhere(tip_x <= 0)[0]
         raise ValueError(f"geometry puts the arm's tip behind the rear axle in cell "
-                         f"{cell_label(row, col)}; use a longer shoulder x or other joint ranges")
+                         f"{cell_label(row, col)}; use a larger shoulder x or other joint ranges")
+    return geometry
 
 
 def _check_flag(name: str, value: object) -> bool:

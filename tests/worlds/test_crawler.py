@@ -219,6 +219,21 @@ def test_poses_of_a_move_run_from_before_to_after():
     assert sim.last_poses is poses
 
 
+def test_an_impossible_move_has_one_pose():
+    sim = CrawlerSim(record_poses=True)
+    sim.reset()
+    assert sim.step(LEFT)[4]["poses"] == [sim.pose("A0")]
+
+
+def test_a_new_geometry_gives_a_new_table():
+    sim = CrawlerSim()
+    before = sim.expected_rewards.copy()
+    sim.geometry = CrawlerGeometry(forearm=9.0)
+    assert not np.array_equal(sim.expected_rewards, before)
+    assert np.array_equal(sim.expected_rewards,
+                          CrawlerSim(geometry=CrawlerGeometry(forearm=9.0)).expected_rewards)
+
+
 def test_last_poses_are_there_without_recording():
     sim = CrawlerSim()
     sim.reset()
