@@ -108,6 +108,8 @@ def best_gait(world) -> Gait:
         ratios[np.isnan(ratios)] = -np.inf
     worst = ratios.min(axis=0)
     worst[~np.isfinite(best[n])] = -np.inf
+    if not np.isfinite(worst).any():  # no walk of n moves: the moves form no cycle at all
+        return Gait([], 0.0)
     end = int(np.argmax(worst))
     walk = [end]
     for k in range(n, 0, -1):
