@@ -76,6 +76,8 @@ def open_port(url: str, baudrate: int, *, timeout: float, write_timeout: float):
                    write_timeout=write_timeout)
     if os.name == "posix":
         options["exclusive"] = True  # a second program cannot open the port and steal bytes
+    if url.lower().startswith("rfc2217://"):
+        del options["write_timeout"]  # pyserial's RFC 2217 client does not support it
     try:
         return serial.serial_for_url(url, **options)
     except ValueError as error:

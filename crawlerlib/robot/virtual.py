@@ -200,7 +200,8 @@ class VirtualRobot:
         """Open the device or port and start answering in a background thread."""
         if self._thread is not None:
             return self
-        self._wake_r, self._wake_w = os.pipe()
+        # A socket pair wakes the server thread on stop(); select() takes sockets everywhere.
+        self._wake_r, self._wake_w = socket.socketpair()
         if self.transport == "pty":
             self._open_pty()
         else:
@@ -217,14 +218,14 @@ class VirtualRobot:
         if self._thread is None:
             return
         self._stop.set()
-        os.write(self._wake_w, b"x")
+        self._wake_w.send(b"x")
         self._thread.join(timeout=5)
         self._thread = None
         self._close_conn()
         if self._listener is not None:
             self._listener.close()
-        for fd in (self._wake_r, self._wake_w):
-            os.close(fd)
+        self._wake_r.close()
+        self._wake_w.close()
         if self.link and os.path.islink(self.link):
             os.unlink(self.link)
 
@@ -303,7 +304,7 @@ class VirtualRobot:
         waiting = self._conn if self._conn is not None else self._listener
         readable, _, _ = select.select([waiting, self._wake_r], [], [], 0.02)
         if self._wake_r in readable:
-            os.read(self._wake_r, 64)
+            self._wake_r.recv(64)
         now = time.monotonic()
         with self._lock:
             if self._banner_due and now >= self._booted_at:

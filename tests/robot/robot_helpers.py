@@ -10,3 +10,64 @@ SLACK = 0.25
 def walks(virtual) -> list:
     """The virtual robot's log entries of executed walks."""
     return [e for e in virtual.log if e.command == "WALK_AND_RETURN"]
+
+
+class RFC2217Bridge:
+    """A robot shared over the network: an RFC 2217 server in front of a serial device.
+
+    Built from pyserial's own server side (``serial.rfc2217.PortManager``), like
+    pyserial's example ``rfc2217_server.py``: one client, bytes pumped both ways.
+    """
+
+    def __init__(self, device: str):
+        import socket
+        import threading
+
+        import serial
+
+        self.serial = serial.serial_for_url(device, baudrate=19200, timeout=0.05)
+        self.listener = socket.create_server(("127.0.0.1", 0))
+        self.url = f"rfc2217://127.0.0.1:{self.listener.getsockname()[1]}"
+        self.stopped = threading.Event()
+        self.lock = threading.Lock()
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def write(self, data: bytes) -> None:  # PortManager's connection interface
+        with self.lock:
+            self.client.sendall(data)
+
+    def _serve(self) -> None:
+        import threading
+
+        import serial.rfc2217
+
+        self.client, _ = self.listener.accept()
+        self.manager = serial.rfc2217.PortManager(self.serial, self)
+        threading.Thread(target=self._to_network, daemon=True).start()
+        while not self.stopped.is_set():
+            try:
+                data = self.client.recv(1024)
+            except OSError:
+                return
+            if not data:
+                return
+            self.serial.write(b"".join(self.manager.filter(data)))
+
+    def _to_network(self) -> None:
+        while not self.stopped.is_set():
+            try:
+                data = self.serial.read(self.serial.in_waiting or 1)
+                if data:
+                    self.write(b"".join(self.manager.escape(data)))
+            except Exception:
+                return
+
+    def close(self) -> None:
+        self.stopped.set()
+        self.listener.close()
+        try:
+            self.client.close()
+        except AttributeError:
+            pass
+        self.serial.close()

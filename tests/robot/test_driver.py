@@ -328,3 +328,19 @@ def _world():
 
     return cl.recorded_robot()
 
+
+
+@pytest.mark.filterwarnings("ignore:set(Daemon|Name)\\(\\) is deprecated:DeprecationWarning")
+def test_a_robot_shared_over_rfc2217():
+    from robot_helpers import RFC2217Bridge
+
+    # The bridge reaches the robot over a socket: a pty has no modem lines for RFC 2217 to report.
+    with VirtualRobot(_world(), transport="tcp", move_time=0, start="A3") as virtual:
+        bridge = RFC2217Bridge(virtual.url)
+        try:
+            with CrawlerRobot(bridge.url, timeout=1.0) as env:
+                assert env.label(env.reset()[0]) == "A3"
+                assert env.step(Action.RIGHT)[:2] == (env.state_index("B3"), 17.0)
+                assert env.step(Action.DOWN)[:2] == (env.state_index("B4"), 20.0)
+        finally:
+            bridge.close()
