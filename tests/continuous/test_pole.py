@@ -119,3 +119,18 @@ def test_wrong_arguments_are_explained():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be 0 \\(push left\\) or 1"):
         env.step(2)
+
+
+def test_the_swing_up_can_be_done_on_the_track():
+    # A hand-made controller: pump energy into the swing (push against θ̇ cos θ) while a
+    # spring pulls the cart to the middle. It swings the pole through upright again and again
+    # and never leaves the track (holding it there is what the learner has to find).
+    env = PoleBalance(swing_up=True, max_steps=500)
+    (x, x_dot, theta, theta_dot), _ = env.reset(seed=0)
+    ups, truncated = 0, False
+    while not truncated:
+        push = 2 * -theta_dot * math.cos(theta) - 0.5 * x - 1.0 * x_dot
+        (x, x_dot, theta, theta_dot), _, terminated, truncated, _ = env.step(int(push > 0))
+        assert not terminated
+        ups += env.upright
+    assert ups > 10
