@@ -33,7 +33,7 @@ from crawlerlib.learning.agent import Agent
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
-from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax
+from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax, best_actions
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor
@@ -61,6 +61,35 @@ HISTORY_LIMIT = 50_000
 KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
         "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
 _ERROR = '<span style="color:#c62828"><b>{}</b></span>'
+
+
+class ScreenedTrainer(HumanTrainer):
+    """The dashboard's human trainer: it skips impossible moves and never stalls a step.
+
+    - A queued move that is not possible where the robot is gets skipped (the
+      robot's action filter sends nothing for it, as in the Teachingbox);
+      otherwise a learner would learn a value for a move that cannot be made.
+      Skipped moves are kept in ``skipped`` for the status line.
+    - An on-policy learner (SARSA) asks for the *next* action in the middle of a
+      step. If the person has not queued it yet, the greedy action stands in
+      (``stood_in`` is set) and the dashboard lets the person's next push decide
+      what the robot really does next.
+    """
+
+    def __init__(self, values=None, seed: int | None = None) -> None:
+        super().__init__(values, seed=seed)
+        self.skipped: list[int] = []
+        self.stood_in = False
+        self.agent = None  # set by the dashboard: tells the current from the next action
+
+    def select(self, state, mask=None) -> int:
+        while self.queue and self.queue[0] != "greedy" and mask is not None and not mask[self.queue[0]]:
+            self.skipped.append(self.queue.popleft())
+        for_next = self.agent is not None and state != self.agent.state
+        if not self.queue and for_next:
+            self.stood_in = True
+            return int(self.rng.choice(best_actions(self._action_values(state), mask)))
+        return super().select(state, mask)
 
 
 def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
@@ -134,7 +163,7 @@ class LearningDashboard:
             "ε-greedy": EpsilonGreedy(self.Q, epsilon, seed=seed),
             "Softmax": Softmax(self.Q, temperature, seed=None if seed is None else seed + 1),
             "Greedy": Greedy(self.Q, seed=None if seed is None else seed + 2),
-            "Human trainer": HumanTrainer(self.Q, seed=None if seed is None else seed + 3),
+            "Human trainer": ScreenedTrainer(self.Q, seed=None if seed is None else seed + 3),
         }
         self.learner = make_learner(algorithm, self.Q, alpha=alpha, gamma=gamma, lam=lam)
         self.agent = Agent(self.policies[policy])
@@ -426,29 +455,26 @@ class LearningDashboard:
             else:
                 try:
                     record = self._human_step(policy) if human else self.experiment.step()
+                except LookupError:
+                    record = None  # every queued move was impossible: wait for the next push
                 except Exception:
                     # Start the next step with a fresh episode: a robot is asked where it is.
                     self.experiment.set_env(self.experiment.env)
                     raise
+        if human and policy.skipped:
+            names = ", ".join(Action(a).name for a in policy.skipped)
+            policy.skipped.clear()
+            self._say(f"skipped {names}: not possible from {self.env.label(self.env.state)}")
         if record is None:
             time.sleep(0.02)
         return record
 
-    def _human_step(self, trainer: HumanTrainer):
-        """A step with the human trainer's queued move.
-
-        An on-policy learner (SARSA) wants the next action before it learns; if
-        no next move is queued yet, the greedy action stands in for it, and the
-        person's next push still decides what the robot really does next.
-        """
-        queued = len(trainer.queue) - (0 if self.agent._next_action is not None else 1)
-        trainer.fallback = self.policies["Greedy"]
-        try:
-            record = self.experiment.step()
-        finally:
-            trainer.fallback = None
-        if queued <= 0:
-            self.agent._next_action = None
+    def _human_step(self, trainer: ScreenedTrainer):
+        """A step with the person's queued move (see :class:`ScreenedTrainer`)."""
+        trainer.agent, trainer.stood_in = self.agent, False
+        record = self.experiment.step()
+        if trainer.stood_in:
+            self.agent._next_action = None  # the person's next push decides
         return record
 
     def _on_step(self, experiment, record) -> None:

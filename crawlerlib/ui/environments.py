@@ -42,8 +42,15 @@ def open_robot(port: str, baudrate: int = 19200, **options):
 
 
 def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.0,
-                        seed: int | None = None, **robot_options):
-    """Start a virtual robot (a pty, or TCP where there are no ptys) and connect to it.
+                        seed: int | None = None, transport: str | None = None, **robot_options):
+    """Start a virtual robot and connect a :class:`CrawlerRobot` to it.
+
+    Args:
+        world: the virtual robot's body (default: a CrawlerSim with ``noise``).
+        move_time: seconds per move (the hardware: about 0.1).
+        noise, seed: of the default body.
+        transport: ``"pty"`` (default on Linux and macOS) or ``"tcp"`` (default elsewhere).
+        robot_options: for :class:`~crawlerlib.robot.environment.CrawlerRobot` (``timeout``, …).
 
     Returns:
         ``(virtual_robot, env)``: stop the first and close the second when done.
@@ -52,7 +59,8 @@ def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.
 
     from crawlerlib.robot.virtual import VirtualRobot
 
-    transport = "pty" if os.name == "posix" else "tcp"
+    if transport is None:
+        transport = "pty" if os.name == "posix" else "tcp"
     robot = VirtualRobot(world, transport=transport, move_time=move_time, noise=noise, seed=seed)
     robot.start()
     try:

@@ -90,11 +90,12 @@ class ValueIterationStepper:
         self.history = []
         self.V = np.zeros(self.world.n_states)
         self.Q = None
+        self._sweeps = value_iteration_sweeps(self.world, self.gamma)
         try:
-            self._sweeps = value_iteration_sweeps(self.world, self.gamma)
+            self._next = next(self._sweeps)  # computed now, shown on the first click: checks γ at once
             self.status.value = f"γ = {self.gamma:g}: V = 0 everywhere; press sweep"
         except ValueError as error:
-            self._sweeps = None
+            self._sweeps = self._next = None
             self.status.value = _ERROR.format(svg.escape(error))
         self.redraw()
 
@@ -107,8 +108,8 @@ class ValueIterationStepper:
         if self._sweeps is None:
             return
         for _ in range(int(sweeps)):
-            result = next(self._sweeps)
-            self.history.append(result)
+            result, self._next = self._next, None
+            self.history.append(result if result is not None else next(self._sweeps))
         if self.history:
             self.V, self.Q = self.history[-1].V, self.history[-1].Q
         self.redraw()

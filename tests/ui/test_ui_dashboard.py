@@ -1,0 +1,343 @@
+"""The learning dashboard, driven headless: sliders, buttons, the human trainer, the robot switch."""
+
+import re
+import time
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import crawlerlib as cl
+from crawlerlib.learning.model_based import ModelBasedLearner
+from crawlerlib.robot.virtual import VirtualRobot
+from crawlerlib.ui.dashboard import LearningDashboard
+from crawlerlib.worlds.crawler import CrawlerSim
+
+pytestmark = pytest.mark.timeout(60)
+NS = {"s": "http://www.w3.org/2000/svg"}
+A = cl.Action
+FAST_ROBOT = {"move_time": 0, "world": None, "transport": "tcp", "timeout": 0.5, "startup_timeout": 1.0}
+
+
+@pytest.fixture
+def dashboards():
+    made = []
+
+    def make(env=None, **options):
+        options.setdefault("speed", None)
+        options.setdefault("virtual_options", FAST_ROBOT)
+        options.setdefault("name", f"test-{len(made)}")
+        dashboard = LearningDashboard(env, **options)
+        made.append(dashboard)
+        return dashboard
+
+    yield make
+    for dashboard in made:
+        dashboard.close()
+
+
+def wait_for(condition, timeout=10.0):
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            raise AssertionError("timed out")
+        time.sleep(0.01)
+
+
+def arm(svg_text: str) -> str:
+    return re.search(r'class="arm" points="([^"]+)"', svg_text).group(1)
+
+
+def current_cell(dashboard) -> str | None:
+    root = ET.fromstring(dashboard.editor.picture.value)
+    cells = [g.get("data-cell") for g in root.findall(".//s:g[@data-cell]", NS)
+             if "current" in (g.get("class") or "")]
+    return cells[0] if cells else None
+
+
+def test_run_counts_steps_and_every_view_shows_them(dashboards):
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=0)
+    assert d.run(120) == 120
+    assert d.experiment.total_steps == 120
+    assert "step 120" in d.counter.value
+    plot = ET.fromstring(d.reward_plot.value)
+    assert len(plot.find(".//s:polyline[@class='series']", NS).get("points").split()) == 120
+    distance = ET.fromstring(d.robot_view.value).find(".//s:text[@class='distance']", NS).text
+    assert distance == f"distance {d.env.body_x:.1f} cm"
+    assert current_cell(d) == d.env.label(d.env.state)
+    assert "best" in d.gait_view.value and "learned" in d.gait_view.value
+    assert d.Q.values.any()  # it learned something
+    assert repr(d) == "LearningDashboard(Simulation, Q-learning, ε-greedy, 120 steps)"
+
+
+def test_sliders_change_the_running_learner_and_policy(dashboards):
+    d = dashboards(seed=1)
+    d.alpha_slider.value = 0.3
+    d.gamma_slider.value = 0.75
+    assert (d.learner.alpha, d.learner.gamma) == (0.3, 0.75)
+    d.epsilon_slider.value = 0.05
+    assert d.policies["ε-greedy"].epsilon == 0.05
+    d.decay_dropdown.value = "exponential"
+    d.decay_rate_slider.value = 0.1
+    d.run(10)
+    assert d.policies["ε-greedy"].epsilon == pytest.approx(0.05 * 0.9 ** 10)
+    assert "ε now 0.017" in d.counter.value
+    d.policy_dropdown.value = "Softmax"
+    d.temperature_slider.value = 0.5
+    assert isinstance(d.agent.policy, cl.Softmax) and d.agent.policy.temperature == pytest.approx(0.5)
+    assert d.epsilon_slider.disabled and not d.temperature_slider.disabled
+    d.algorithm_dropdown.value = "Q(λ)"
+    d.lambda_slider.value = 0.4
+    assert isinstance(d.learner, cl.QLambda) and d.learner.lam == 0.4 and d.learner.alpha == 0.3
+    assert not d.lambda_slider.disabled
+
+
+@pytest.mark.parametrize("name, kind", [("Q-learning", cl.QLearning), ("SARSA", cl.Sarsa),
+                                        ("Q(λ)", cl.QLambda), ("SARSA(λ)", cl.SarsaLambda),
+                                        ("Model-based", ModelBasedLearner)])
+def test_every_algorithm_learns_into_the_same_q_table(dashboards, name, kind):
+    d = dashboards(cl.recorded_robot(), seed=2, epsilon=0.3)
+    d.algorithm_dropdown.value = name
+    assert isinstance(d.learner, kind) and d.learner.Q is d.Q
+    assert d.agent.observers == [d.learner]
+    d.run(150)
+    assert d.Q.values.any()
+    assert d.alpha_slider.disabled == (name == "Model-based")
+
+
+def test_learning_off_acts_without_learning_and_evaluate_greedily(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=3)
+    d.run(100)
+    d.learning_toggle.value = False
+    before = d.Q.values.copy()
+    d.run(50)
+    assert np.array_equal(d.Q.values, before) and d.experiment.total_steps == 150
+    assert d.learning_toggle.description == "Learning off"
+    d.learning_toggle.value = True
+    d.evaluate_button.click()
+    assert isinstance(d.agent.policy, cl.Greedy) and not d.learning
+    assert d.policy_dropdown.value == "Greedy" and not d.learning_toggle.value
+    d.run(20)
+    assert np.array_equal(d.Q.values, before)
+
+
+def test_human_trainer_buttons_move_the_robot_and_the_learner_watches(dashboards):
+    world = cl.recorded_robot()
+    d = dashboards(world, seed=4, alpha=0.5)
+    d.run(1)  # one step to start an episode (from A0)
+    d.reset()
+    picture = d.robot_view.value
+    for _ in range(3):
+        d.move_buttons[A.DOWN].click()  # A0 → A1 → A2 → A3
+    assert d.policy_dropdown.value == "Human trainer" and isinstance(d.agent.policy, cl.HumanTrainer)
+    assert d.env.label(d.env.state) == "A3" and d.experiment.total_steps == 3
+    assert current_cell(d) == "A3"
+    assert arm(d.robot_view.value) != arm(picture)  # the stand-in robot's arm moved down
+    assert d.Q[world.state_index("A2"), A.DOWN] == pytest.approx(0.5 * 9)  # Q-learning watched
+    d.keys_field.value = "d"  # RIGHT from A3: +17
+    assert d.keys_field.value == "" and d.env.label(d.env.state) == "B3"
+    d.greedy_button.click()
+    assert d.experiment.total_steps == 5 and "c62828" not in d.status.value
+
+
+def test_human_trainer_with_sarsa_never_loses_a_step(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=5, algorithm="SARSA")
+    d.set_policy("Human trainer")
+    for action in (A.DOWN, A.DOWN, A.DOWN, A.RIGHT, A.DOWN):
+        d.push(action)
+    assert d.env.label(d.env.state) == "B4" and d.experiment.total_steps == 5
+    assert d.run(10) == 0  # nothing queued: run stops at once instead of waiting
+
+
+def test_human_trainer_in_the_background_waits_for_moves(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=6)
+    d.set_policy("Human trainer")
+    d.start()
+    time.sleep(0.1)
+    assert d.experiment.total_steps == 0 and d.runner.running
+    d.push("DOWN")
+    wait_for(lambda: d.experiment.total_steps == 1)
+    d.pause()
+
+
+def test_record_and_replay_a_demonstration(dashboards):
+    world = cl.recorded_robot()
+    d = dashboards(world, seed=7, alpha=1.0, gamma=0.5)
+    d.learning_toggle.value = False  # watch only: the demonstration teaches later
+    d.record_toggle.value = True
+    for key in "sssdsaw":  # A0 ↓ A1 ↓ A2 ↓ A3 → B3 ↓ B4 ← A4 ↑ A3
+        d.keys_field.value = key
+    d.record_toggle.value = False
+    assert len(d.demonstration) == 7 and "7 steps" in d.demo_label.value
+    assert not d.Q.values.any()
+    d.learning_toggle.value = True
+    d.replay_button.click()
+    assert d.Q[world.state_index("A3"), A.RIGHT] > 0 and d.Q[world.state_index("B3"), A.DOWN] == 20 + 0.5 * 0
+    assert "replayed 7" in d.status.value
+
+
+def test_replay_without_a_demonstration_says_so(dashboards):
+    d = dashboards(cl.recorded_robot())
+    d.replay_button.click()
+    assert "no demonstration" in d.status.value
+
+
+def test_reset_forgets_everything(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=8)
+    d.initial_field.value = 5.0
+    d.run(100)
+    d.reset_button.click()
+    assert np.all(d.Q.values == 5.0) and d.Q.initial == 5.0
+    assert d.experiment.total_steps == 0 and len(d.rewards) == 0
+    assert not d.editor.observed.any() and not d.editor.world.rewards.any()
+    assert "step 0" in d.counter.value
+
+
+def test_save_and_load_the_q_table(dashboards, tmp_path):
+    d = dashboards(cl.recorded_robot(), seed=9)
+    d.run(100)
+    learned = d.Q.values.copy()
+    d.q_path_field.value = str(tmp_path / "q.npz")
+    d.save_q_button.click()
+    d.reset()
+    d.load_q_button.click()
+    assert np.array_equal(d.Q.values, learned) and "loaded" in d.status.value
+    d.q_path_field.value = str(tmp_path / "nothing.npz")
+    d.load_q_button.click()
+    assert "nothing.npz" in d.status.value and "c62828" in d.status.value
+
+
+def test_simulation_to_virtual_robot_keeps_the_q_table(dashboards):
+    """The paper's experiment: learn in simulation, evaluate greedily on the robot, learn on."""
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=10,
+                   virtual_options={**FAST_ROBOT, "world": CrawlerSim(noise=0.0)})
+    d.run(300)
+    Q, learned = d.Q, d.Q.values.copy()
+    d.environment_buttons.value = "Virtual robot"
+    assert type(d.env).__name__ == "CrawlerRobot" and d.environments.virtual is not None
+    assert d.Q is Q and np.array_equal(d.Q.values, learned)
+    assert "Q-table is kept" in d.status.value and not d.disconnect_button.disabled
+    d.evaluate_button.click()
+    d.run(20)
+    assert np.array_equal(d.Q.values, learned)  # greedy evaluation: nothing learned
+    assert d.editor.observed.sum() > 0  # the robot's reward table fills in
+    d.learning_toggle.value = True
+    d.policy_dropdown.value = "ε-greedy"
+    d.run(30)
+    assert not np.array_equal(d.Q.values, learned)  # learning goes on on the robot
+    virtual = d.environments.virtual
+    d.disconnect_button.click()
+    assert d.environments.kind == "Simulation" and d.environment_buttons.value == "Simulation"
+    assert virtual._thread is None  # the virtual robot was stopped
+
+
+def test_serial_robot_errors_show_and_nothing_changes(dashboards, tmp_path):
+    d = dashboards(cl.recorded_robot())
+    d.environment_buttons.value = "Serial robot"
+    assert not d.connect_button.disabled and "Connect" in d.environment_status.value
+    d.port_dropdown.value = str(tmp_path / "no-such-port")
+    d.connect_button.click()
+    assert "no-such-port" in d.environment_status.value and "c62828" in d.environment_status.value
+    assert d.environments.kind == "Simulation" and d.env is d.environments.simulation
+    assert d.environment_buttons.value == "Simulation"
+
+
+def test_serial_robot_connects_to_a_port(dashboards):
+    with VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0, start="A3") as robot:
+        d = dashboards(cl.recorded_robot(), seed=11)
+        d.environment_buttons.value = "Serial robot"
+        d.port_dropdown.value = robot.url
+        d.baud_dropdown.value = 19200
+        d.connect_button.click()
+        assert d.environments.kind == "Serial robot", d.environment_status.value
+        d.run(5)
+        assert d.experiment.total_steps == 5 and len(robot.log) >= 5
+        d.disconnect_button.click()
+        assert d.environments.kind == "Simulation"
+
+
+class Breaks(cl.GridWorld):
+    """A world whose fifth step fails, like a robot whose cable is pulled."""
+
+    def __init__(self):
+        super().__init__(5, 5)
+        self.calls = 0
+
+    def step(self, action):
+        self.calls += 1
+        if self.calls == 5:
+            raise OSError("the cable is loose")
+        return super().step(action)
+
+
+def test_an_error_in_a_background_run_shows_in_the_status_line(dashboards):
+    d = dashboards(Breaks(), seed=12)
+    d.start()
+    wait_for(lambda: not d.runner.running)
+    assert "the cable is loose" in d.status.value and "OSError" in d.status.value
+    assert d.experiment.total_steps == 4
+    d.start()  # the next run starts a fresh episode and goes on
+    wait_for(lambda: d.experiment.total_steps > 20)
+    d.pause()
+
+
+def test_an_error_in_a_headless_run_is_shown_and_raised(dashboards):
+    d = dashboards(Breaks())
+    with pytest.raises(OSError):
+        d.run(10)
+    assert "the cable is loose" in d.status.value
+
+
+def test_sliders_act_while_it_runs_in_the_background(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=13)
+    d.start()
+    wait_for(lambda: d.experiment.total_steps > 50)
+    d.epsilon_slider.value = 0.0
+    d.alpha_slider.value = 0.9
+    d.algorithm_dropdown.value = "SARSA"
+    steps = d.experiment.total_steps
+    wait_for(lambda: d.experiment.total_steps > steps + 50)
+    d.pause()
+    assert isinstance(d.learner, cl.Sarsa) and d.learner.alpha == 0.9
+    assert d.learner in d.agent.observers and len(d.agent.observers) == 1
+    assert "paused" in d.status.value
+
+
+def test_a_new_dashboard_closes_the_old_one(dashboards):
+    first = dashboards(cl.recorded_robot(), name="lesson-3")
+    first.start()
+    second = dashboards(cl.recorded_robot(), name="lesson-3")
+    assert first.runner.stopped and first._closed
+    with pytest.raises(RuntimeError, match="closed"):
+        first.start()
+    assert not second.runner.stopped
+
+
+def test_speed_slider_limits_steps_per_second(dashboards):
+    d = dashboards(cl.recorded_robot(), speed=20)
+    assert d.speed_slider.value == 20 and d.runner.speed == 20
+    d.start()
+    time.sleep(0.5)
+    d.pause()
+    assert 3 <= d.experiment.total_steps <= 14
+    d.speed_slider.value = 0
+    assert d.runner.speed is None
+
+
+def test_the_dashboard_displays_as_a_widget(dashboards):
+    d = dashboards(cl.recorded_robot())
+    bundle = d._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+    assert bundle["text/plain"].startswith("LearningDashboard(Simulation")
+    titles = [d.tabs.get_title(i) for i in range(len(d.tabs.children))]
+    assert titles == ["Policy", "Algorithm", "Human trainer", "Environment", "Files"]
+
+
+def test_an_impossible_move_is_skipped_not_learned(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=14)
+    d.push("UP")  # from A0 the arm cannot go further up
+    assert d.experiment.total_steps == 0 and "skipped UP" in d.status.value
+    d.push("LEFT")
+    d.push("DOWN")
+    assert d.experiment.total_steps == 1 and d.env.label(d.env.state) == "A1"
+    assert np.all(d.Q.values[~d.Q.valid] == 0)

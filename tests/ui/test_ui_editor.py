@@ -1,0 +1,191 @@
+"""The grid-world editor, driven headless: click, type, and check the world and the picture."""
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import crawlerlib as cl
+from crawlerlib.ui.editor import RewardEditor
+from crawlerlib.worlds.crawler import CrawlerSim
+
+NS = {"s": "http://www.w3.org/2000/svg"}
+A = cl.Action
+
+
+def cell(editor: RewardEditor, label: str) -> ET.Element:
+    root = ET.fromstring(editor.picture.value)
+    (group,) = root.findall(f".//s:g[@data-cell='{label}']", NS)
+    return group
+
+
+def side_texts(group: ET.Element) -> dict[str, str]:
+    out = {}
+    for text in group.findall("s:text", NS):
+        for name in text.get("class", "").split():
+            if name in ("cl-up", "cl-down", "cl-left", "cl-right"):
+                out[name[3:]] = text.text
+    return out
+
+
+def test_clicking_a_cell_selects_it_and_fills_the_fields():
+    editor = RewardEditor(cl.recorded_robot())
+    assert editor.selected == "A0"
+    editor._picker_buttons["B3"].click()
+    assert editor.selected == "B3"
+    assert editor._picker_buttons["B3"].button_style == "info"
+    assert editor._picker_buttons["A0"].button_style == ""
+    fields = {a: f.value for a, f in editor.reward_fields.items()}
+    assert fields == {A.UP: -9, A.LEFT: -8, A.RIGHT: 17, A.DOWN: 20}
+    assert "selected" in cell(editor, "B3").get("class")
+    assert "selected" not in (cell(editor, "A0").get("class") or "")
+    editor.cell_dropdown.value = "D2"
+    assert editor.selected == "D2" and editor.reward_fields[A.DOWN].value == 17
+
+
+def test_typing_a_reward_changes_the_world_and_the_picture():
+    world = cl.recorded_robot()
+    editor = RewardEditor(world)
+    editor.select("C3")
+    editor.reward_fields[A.RIGHT].value = 42.0
+    assert world.rewards[3, 2, A.RIGHT] == 42.0  # the world is edited in place
+    assert side_texts(cell(editor, "C3"))["right"] == "42"
+    assert "C3" in editor.status.value
+    # impossible moves cannot be edited: column E has no RIGHT move
+    editor.select("E3")
+    assert editor.reward_fields[A.RIGHT].disabled
+    assert not editor.reward_fields[A.LEFT].disabled
+
+
+def test_walls_terminal_and_start():
+    editor = RewardEditor(cl.GridWorld(3, 3))
+    editor.select("B1")
+    editor.wall_boxes[A.RIGHT].value = True
+    world = editor.world
+    assert world.walls[1, 1, A.RIGHT] and world.walls[1, 2, A.LEFT]
+    assert not world.valid[world.state_index("B1"), A.RIGHT]
+    walls = [w for w in ET.fromstring(editor.picture.value).iter(f"{{{NS['s']}}}line")
+             if w.get("class") == "wall"]
+    assert {(w.get("data-cell"), w.get("data-side")) for w in walls} == {("B1", "RIGHT"), ("C1", "LEFT")}
+    editor.terminal_box.value = True
+    assert world.terminal[1, 1] and "terminal" in cell(editor, "B1").get("class")
+    editor.select("C2")
+    editor.start_button.click()
+    assert world.start == (2, 2) and "start" in cell(editor, "C2").get("class")
+    # the border has no neighbour: its wall boxes are disabled
+    assert editor.wall_boxes[A.RIGHT].disabled and editor.wall_boxes[A.DOWN].disabled
+
+
+def test_resize_keeps_what_fits():
+    world = cl.recorded_robot()
+    editor = RewardEditor(world)
+    editor.rows_field.value, editor.cols_field.value = 4, 6
+    editor.resize_button.click()
+    new = editor.world
+    assert (new.rows, new.cols) == (4, 6)
+    assert np.array_equal(new.rewards[:4, :5], world.rewards[:4])
+    assert np.all(new.rewards[:, 5] == 0)
+    assert len(editor.picker.children) == 24 and editor.cell_dropdown.options[-1] == "F3"
+    assert len(ET.fromstring(editor.picture.value).findall(".//s:g[@data-cell]", NS)) == 24
+
+
+def test_big_grids_get_a_drop_down_instead_of_the_picker():
+    editor = RewardEditor(cl.GridWorld(20, 20))
+    assert editor.picker.children == () and len(editor.cell_dropdown.options) == 400
+    editor.cell_dropdown.value = "T19"
+    assert "selected" in cell(editor, "T19").get("class")
+
+
+@pytest.mark.parametrize("name", ["robot.json", "robot.gridworld"])
+def test_save_and_load_buttons(tmp_path, name):
+    editor = RewardEditor(cl.recorded_robot())
+    editor.set_wall("C2", "DOWN")
+    editor.set_terminal("E4")
+    editor.path_field.value = str(tmp_path / name)
+    editor.save_button.click()
+    assert (tmp_path / name).exists() and "saved" in editor.status.value
+    other = RewardEditor(cl.GridWorld(2, 3))
+    other.path_field.value = str(tmp_path / name)
+    other.load_button.click()
+    assert (other.world.rows, other.world.cols) == (5, 5)
+    assert np.array_equal(other.world.rewards, editor.world.rewards)
+    assert other.world.walls[2, 2, A.DOWN] and other.world.terminal[4, 4]
+    assert len(other.picker.children) == 25
+
+
+def test_a_bad_file_shows_its_error_in_the_status_line(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    editor = RewardEditor()
+    editor.path_field.value = str(bad)
+    editor.load_button.click()
+    assert "not valid JSON" in editor.status.value and "c62828" in editor.status.value
+    editor.path_field.value = str(tmp_path / "missing.json")
+    editor.load_button.click()
+    assert "missing.json" in editor.status.value
+    assert (editor.world.rows, editor.world.cols) == (5, 5)
+
+
+def test_q_values_tab_with_the_learned_and_the_best_gait():
+    world = cl.recorded_robot()
+    V, Qv = cl.value_iteration(world, 0.9)
+    Q = cl.QTable(world)
+    Q.values[...] = np.where(world.valid, Qv, 0.0)
+    editor = RewardEditor(world)
+    editor.show_q(Q)
+    editor.best_box.value = True
+    assert editor.view_buttons.value == "q"
+    root = ET.fromstring(editor.picture.value)
+    assert root.find("s:title", NS).text == "Q-values"
+    arrow = root.find(".//s:g[@data-cell='A3']/s:text[@class='greedy']", NS)
+    assert arrow.get("data-action") == "RIGHT"
+    legends = [t.text for t in root.iter(f"{{{NS['s']}}}text") if t.get("class") == "legend"]
+    assert any(t.startswith("learned: A3 → B3 → B4 → A4") for t in legends)
+    assert any(t.startswith("best: A3 → B3 → B4 → A4") for t in legends)
+    editor.view_buttons.value = "rewards"
+    assert ET.fromstring(editor.picture.value).find("s:title", NS).text == "reward table"
+    with pytest.raises(ValueError, match="5 × 5"):
+        editor.show_q(cl.QTable(cl.GridWorld(3, 3)))
+
+
+def test_live_mode_fills_in_the_observed_reward_table():
+    env = CrawlerSim(noise=0.0, seed=1)
+    Q = cl.QTable(env)
+    agent = cl.Agent(cl.RandomPolicy(seed=3))
+    experiment = cl.Experiment(agent, env, episodes=1, steps=200, seed=1)
+    editor = RewardEditor(cl.GridWorld(5, 5), Q=Q)
+    editor.watch(experiment)
+    experiment.run()
+    history = experiment.history
+    expected = env.to_gridworld().rewards.reshape(25, 4)
+    seen = editor.observed
+    assert seen.sum() > 20
+    observed_pairs = {(s, a) for s, a in zip(history.state, history.action)
+                      if env.valid[s, a]}
+    assert {tuple(p) for p in np.argwhere(seen)} == observed_pairs
+    table = editor.world.rewards.reshape(25, 4)
+    assert np.array_equal(table[seen], expected[seen])
+    editor.redraw()
+    assert "current" in cell(editor, env.label(env.state)).get("class")
+    # a reward never observed is pale, an observed one has its colour
+    s, a = next(iter(observed_pairs))
+    group = cell(editor, env.label(s))
+    side = ("up", "down", "left", "right")[a]
+    (text,) = [t for t in group.findall("s:text", NS) if f"cl-{side}" in t.get("class").split()]
+    assert "cl-pale" not in text.get("class")
+    assert "cl-pale" in editor.picture.value or seen.sum() == env.valid.sum()
+
+
+def test_a_crawler_sim_is_edited_as_its_reward_table():
+    env = CrawlerSim()
+    editor = RewardEditor(env)
+    assert np.array_equal(editor.world.rewards, env.to_gridworld().rewards)
+    assert repr(editor) == "RewardEditor(5 × 5, selected A0)"
+    bundle = editor._repr_mimebundle_()
+    assert bundle["text/plain"] == repr(editor)
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+
+
+def test_an_svg_frame_is_small_and_quick_enough_to_redraw_often():
+    editor = RewardEditor(cl.recorded_robot())
+    assert len(editor.frame()) < 20_000
