@@ -49,7 +49,8 @@ def test_greedy_arrows_follow_the_last_sweep():
     stepper = ValueIterationStepper(cl.recorded_robot(), gamma=0.9)
     stepper.run(100)
     root = ET.fromstring(stepper.picture.value)
-    arrows = [t.get("data-action") for t in root.findall(".//s:g[@data-cell='A3']/s:text[@class='greedy']", NS)]
+    path = ".//s:g[@data-cell='A3']/s:text[@class='greedy']"
+    arrows = [t.get("data-action") for t in root.findall(path, NS)]
     assert arrows == ["RIGHT"]
 
 
