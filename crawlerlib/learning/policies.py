@@ -21,11 +21,16 @@ import numpy as np
 from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 
+_ALL_POSSIBLE: dict[int, np.ndarray] = {}
+
 
 def _possible(mask, n: int) -> np.ndarray:
     """The mask as bools; every action is possible when there is no mask."""
     if mask is None:
-        return np.ones(n, dtype=bool)
+        if n not in _ALL_POSSIBLE:
+            _ALL_POSSIBLE[n] = np.ones(n, dtype=bool)
+            _ALL_POSSIBLE[n].flags.writeable = False
+        return _ALL_POSSIBLE[n]
     possible = np.asarray(mask, dtype=bool)
     if not possible.any():
         raise ValueError("no action is possible in this state (the action mask is all zero)")
@@ -65,6 +70,12 @@ class Policy:
     def _action_values(self, state) -> np.ndarray:
         return np.asarray(self.values.action_values(state), dtype=float)
 
+    def _pick(self, actions: np.ndarray) -> int:
+        """One of ``actions`` uniformly at random (no random draw when there is only one)."""
+        if len(actions) == 1:
+            return int(actions[0])
+        return int(actions[self.rng.integers(len(actions))])
+
 
 class Greedy(Policy):
     """Always a best action; ties are broken at random."""
@@ -76,7 +87,7 @@ class Greedy(Policy):
         return p / p.sum()
 
     def select(self, state, mask=None) -> int:
-        return int(self.rng.choice(best_actions(self._action_values(state), mask)))
+        return self._pick(best_actions(self._action_values(state), mask))
 
 
 class RandomPolicy(Policy):
@@ -153,8 +164,8 @@ class EpsilonGreedy(Policy):
     def select(self, state, mask=None) -> int:
         values = self._action_values(state)
         if self.rng.random() < self.epsilon:
-            return int(self.rng.choice(np.flatnonzero(_possible(mask, len(values)))))
-        return int(self.rng.choice(best_actions(values, mask)))
+            return self._pick(np.flatnonzero(_possible(mask, len(values))))
+        return self._pick(best_actions(values, mask))
 
     def after_step(self) -> None:
         if self.epsilon <= self.min_epsilon:
@@ -241,7 +252,7 @@ class HumanTrainer(Policy):
         if choice == GREEDY:
             if self.values is None:
                 raise ValueError("'greedy' needs the trainer to know the Q-table: HumanTrainer(Q)")
-            return int(self.rng.choice(best_actions(self._action_values(state), mask)))
+            return self._pick(best_actions(self._action_values(state), mask))
         return int(choice)
 
     def probabilities(self, state, mask=None) -> np.ndarray:
