@@ -268,17 +268,27 @@ class RobotLink:
         if self._dirty:
             self._drain()
             self._dirty = False
-        elif self._waiting():
-            self._junk(self._io(self._serial.read, self._waiting()))
+        else:
+            # in_waiting counts bytes on a device but is only 0 or 1 on a socket: loop.
+            while waiting := self._waiting():
+                self._junk(self._io(self._serial.read, waiting))
 
     def _drain(self) -> None:
-        """After a fault: read until the line is quiet for one poll interval (at most ``timeout``)."""
-        deadline = time.monotonic() + self.timeout
-        while time.monotonic() < deadline:
-            junk = self._io(self._serial.read, 4096)
-            if not junk:
+        """After a fault: throw bytes away until the line has been quiet for ``timeout``.
+
+        A reply that was merely late arrives now and is not taken for the answer
+        to the next command. A line that never falls quiet (noise) is given up
+        on after three timeouts; the next reply's checks still apply.
+        """
+        started = quiet_since = time.monotonic()
+        while True:
+            now = time.monotonic()
+            if now - quiet_since >= self.timeout or now - started >= 3 * self.timeout:
                 return
-            self._junk(junk)
+            junk = self._io(self._serial.read, 4096)
+            if junk:
+                self._junk(junk)
+                quiet_since = time.monotonic()
 
     def _read_reply(self, kind: int, timeout: float) -> tuple[Reply, bool]:
         deadline = time.monotonic() + timeout

@@ -203,8 +203,11 @@ def test_garbage_on_a_state_query_is_confirmed_by_a_second_query(robot, virtual)
 
 def test_noise_between_commands_is_thrown_away(robot, virtual):
     robot.reset()
-    virtual.send_raw(b"\x1b\x03\x00\x00\x05 stray bytes")
-    time.sleep(0.05)
+    virtual.send_raw(b"\x1b\x03\x00\x00\x05 stray bytes")  # even a valid-looking frame
+    deadline = time.monotonic() + 2  # wait until they are there (sent in one piece)
+    while not robot.link._serial.in_waiting and time.monotonic() < deadline:
+        time.sleep(0.005)
+    time.sleep(0.01)
     assert robot.step(Action.RIGHT)[:2] == (robot.state_index("B3"), 17.0)
     assert robot.stats.junk_bytes == 17
 
