@@ -246,7 +246,7 @@ class LearningDashboard:
         self.lambda_slider = widgets.FloatSlider(value=lam, min=0, max=1, step=0.01,
                                                  description="λ", **slider)
         self.initial_field = widgets.FloatText(value=initial, description="initial Q",
-                                               tooltip="the Q-table's value after Reset (high: optimistic)",
+                                               tooltip="every Q-value's start (high: optimistic)",
                                                style={"description_width": "90px"},
                                                layout=widgets.Layout(width="200px"))
         # Human trainer
@@ -348,6 +348,7 @@ class LearningDashboard:
             lambda _: self._guard(self.use_environment, SERIAL, port=self.port_dropdown.value,
                                   baudrate=self.baud_dropdown.value))
         self.disconnect_button.on_click(lambda _: self._guard(self.use_environment, SIMULATION))
+        self.initial_field.observe(lambda c: self._guard(self.set_initial, c["new"]), "value")
         self.save_q_button.on_click(lambda _: self._guard(self.save_q, self.q_path_field.value))
         self.load_q_button.on_click(lambda _: self._guard(self.load_q, self.q_path_field.value))
 
@@ -569,6 +570,16 @@ class LearningDashboard:
             self.agent.add_observer(learner)
             self.agent._next_action = None
         self.learner = learner
+
+    def set_initial(self, value: float) -> None:
+        """The Q-table's initial value: used at once if nothing was learned yet, else after Reset."""
+        if np.all(self.Q.values == self.Q.initial):  # nothing learned yet
+            with self.lock:
+                self.Q.reset(float(value))
+            self._say(f"every Q-value starts at {value:g}")
+            self.redraw()
+        else:
+            self._say(f"the initial Q-value {value:g} is used after Reset; what was learned stays")
 
     def _set_learner_value(self, name: str, value: float) -> None:
         if name == "gamma" and self.algorithm_dropdown.value == "Model-based":

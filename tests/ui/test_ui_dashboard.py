@@ -182,10 +182,22 @@ def test_replay_without_a_demonstration_says_so(dashboards):
     assert "no demonstration" in d.status.value
 
 
+def test_optimistic_initial_values(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=15)
+    d.initial_field.value = 30.0  # nothing learned yet: it applies at once
+    assert np.all(d.Q.values == 30.0)
+    d.run(50)
+    learned = d.Q.values.copy()
+    d.initial_field.value = 0.0  # now it waits for Reset
+    assert np.array_equal(d.Q.values, learned) and "after Reset" in d.status.value
+    d.reset()
+    assert np.all(d.Q.values == 0.0)
+
+
 def test_reset_forgets_everything(dashboards):
     d = dashboards(cl.recorded_robot(), seed=8)
-    d.initial_field.value = 5.0
     d.run(100)
+    d.initial_field.value = 5.0
     d.reset_button.click()
     assert np.all(d.Q.values == 5.0) and d.Q.initial == 5.0
     assert d.experiment.total_steps == 0 and len(d.rewards) == 0
