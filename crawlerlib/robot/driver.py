@@ -119,7 +119,11 @@ class RobotLink:
         self._lost: str | None = None
         self._dirty = False
         if self.startup_timeout > 0:
-            self.first_reply = self.wait_until_ready(self.startup_timeout)
+            try:
+                self.first_reply = self.wait_until_ready(self.startup_timeout)
+            except BaseException:
+                self.close()  # a robot that does not answer must not keep the port locked
+                raise
 
     def reconnect(self) -> Reply | None:
         """Close and open the port again (after a :class:`RobotDisconnected`); returns the state."""

@@ -93,8 +93,10 @@ def explain_open_error(url: str, error: BaseException, platform: str | None = No
     text = str(error)
     code = getattr(error, "errno", None)
     lower = text.lower()
-    if code in (errno.EAGAIN, errno.EBUSY) or "exclusively lock" in lower or (
-            "access is denied" in lower or "permissionerror(13" in lower) and platform == "win32":
+    # Windows says "Access is denied" when another program holds the port.
+    held_on_windows = platform == "win32" and ("access is denied" in lower
+                                               or "permissionerror(13" in lower)
+    if code in (errno.EAGAIN, errno.EBUSY) or "exclusively lock" in lower or held_on_windows:
         return (f"{url} is busy: another program holds it (an Arduino serial monitor, a terminal "
                 f"program, another notebook or Python process). Close that program and try "
                 f"again. ({text})")

@@ -259,6 +259,8 @@ def test_an_arduino_that_restarts_on_open_is_waited_for(transport, tmp_path):
         virtual.reboot()
         with pytest.raises(RobotTimeout, match="Arduino restarts when its port opens"):
             CrawlerRobot(virtual.url, timeout=0.05, startup_timeout=0.1)
+        # The failed attempt did not keep the port: it opens again at once.
+        CrawlerRobot(virtual.url, timeout=TIMEOUT, startup_timeout=2.0).close()
 
 
 def test_no_such_port_lists_the_ports_that_exist():
