@@ -747,6 +747,7 @@ class LearningDashboard:
             learned = greedy_cycle(self.Q, world, start=env.state) if world is not None else None
             best = self._best(world) if world is not None else None
             rewards = list(self.rewards)
+            self.editor.model = world  # gaits on the live table are measured in the model
             editor_frame = self.editor.frame()
             counter = self._counter_text()
         speed = self.runner.speed

@@ -77,6 +77,9 @@ class RewardEditor:
         selected: the selected cell's label, e.g. ``"B3"``.
         current: the robot's current state (highlighted), or ``None``.
         observed: bool ``(S, 4)``: which rewards live mode has written.
+        model: the world the gaits are measured in (default ``None``: the edited world).
+            In live mode the table is only what was observed so far, so the
+            dashboard sets the simulator's model here.
         widget: the ipywidgets box (a notebook shows the editor itself, too).
 
     Example::
@@ -93,6 +96,7 @@ class RewardEditor:
         self.cell = cell
         self.live = bool(live)
         self.current: int | None = None
+        self.model = None
         self.selected = cell_label(*self.world.start)
         self.observed = np.zeros((self.world.n_states, N_ACTIONS), dtype=bool)
         self.on_change: list = []  # callbacks(editor) after every edit
@@ -380,11 +384,12 @@ class RewardEditor:
     def gaits(self) -> dict:
         """The gaits drawn on top: the learned (greedy) gait and the best gait, as ticked."""
         shown = {}
+        world = self.model if self.model is not None else self.world
         if self.learned_box.value and self.Q is not None:
             start = self.current if self.current is not None else self.world.start
-            shown["learned"] = greedy_cycle(self.Q, self.world, start=start)
+            shown["learned"] = greedy_cycle(self.Q, world, start=start)
         if self.best_box.value:
-            shown["best"] = self._best(self.world)
+            shown["best"] = self._best(world)
         return shown
 
     def frame(self) -> str:

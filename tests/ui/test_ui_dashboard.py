@@ -353,3 +353,15 @@ def test_an_impossible_move_is_skipped_not_learned(dashboards):
     d.push("DOWN")
     assert d.experiment.total_steps == 1 and d.env.label(d.env.state) == "A1"
     assert np.all(d.Q.values[~d.Q.valid] == 0)
+
+
+def test_the_dashboard_learns_exactly_like_the_plain_library(dashboards):
+    """Watching changes nothing: the same seeds give the same Q-table as Algorithm 2 in code."""
+    d = dashboards(CrawlerSim(noise=1.0, seed=0), seed=0, alpha=0.5, gamma=0.9, epsilon=0.2, steps=300)
+    d.run(700)
+    env = CrawlerSim(noise=1.0, seed=0)
+    Q = cl.QTable(env)
+    agent = cl.Agent(cl.EpsilonGreedy(Q, 0.2, seed=0))
+    agent.add_observer(cl.QLearning(Q, 0.5, 0.9))
+    cl.Experiment(agent, env, episodes=3, steps=300, seed=0).run(700)
+    assert np.array_equal(d.Q.values, Q.values)
