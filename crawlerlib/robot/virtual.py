@@ -8,7 +8,7 @@ the same bytes, a real pseudo-terminal or socket. Start one in a terminal::
 
 or in Python (tests, notebooks)::
 
-    with VirtualRobot(move_time=0) as robot:        # a pty on Linux/macOS
+    with VirtualRobot(move_time=0) as robot:        # a pty on Linux/macOS, else TCP
         env = cl.CrawlerRobot(robot.url)
 
 The robot answers the protocol byte for byte (:mod:`crawlerlib.robot.protocol`),
@@ -134,7 +134,8 @@ class VirtualRobot:
     Args:
         world: the body (default: ``CrawlerSim(noise=noise, surface=surface, seed=seed)``).
         transport: ``"pty"`` (a real serial device such as /dev/pts/5; Linux and
-            macOS) or ``"tcp"`` (``socket://host:port``).
+            macOS) or ``"tcp"`` (``socket://host:port``); default: a pty where
+            there are ptys, else TCP.
         host, port: where to listen for ``"tcp"`` (port 0: any free port).
         move_time: seconds a walk takes (the hardware: about 0.1; tests: 0).
         noise, surface, invert_encoder: options of the default CrawlerSim.
@@ -149,11 +150,13 @@ class VirtualRobot:
         frame_timeout: seconds after which a half-received command is forgotten.
     """
 
-    def __init__(self, world=None, *, transport: str = "pty", host: str = "127.0.0.1",
+    def __init__(self, world=None, *, transport: str | None = None, host: str = "127.0.0.1",
                  port: int = 0, move_time: float = 0.1, noise: float = 0.0,
                  surface: str = "tar", invert_encoder: bool = False, seed: int | None = None,
                  start: object = None, boot_time: float = 0.0, banner: bytes = b"",
                  link: str | os.PathLike | None = None, frame_timeout: float = 0.1) -> None:
+        if transport is None:
+            transport = "pty" if os.name == "posix" else "tcp"
         self.transport = check_choice("transport", transport, TRANSPORTS)
         if transport == "pty" and os.name != "posix":
             raise ValueError("transport='pty' needs Linux or macOS; use transport='tcp' here")
