@@ -176,7 +176,8 @@ class LearningDashboard:
         self._last_transition = None
         self._syncing = False
         self._rate = (time.monotonic(), 0, 0.0)  # (time, steps, steps per second) for the read-out
-        self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True)
+        self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True,
+                                   editing=False)
         self.experiment = self._new_experiment(env, steps)
         self._build(policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed)
         self.runner = Runner(self._step_once, self.redraw, on_error=self._show_error,
@@ -200,8 +201,8 @@ class LearningDashboard:
     # --- widgets ----------------------------------------------------------------------------
 
     def _build(self, policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed):
-        slider = dict(continuous_update=True, style={"description_width": "90px"},
-                      layout=widgets.Layout(width="340px"))
+        slider = dict(continuous_update=True, style={"description_width": "100px"},
+                      layout=widgets.Layout(width="350px"))
         # Controls
         self.start_button = widgets.Button(description="Start", icon="play", button_style="success")
         self.pause_button = widgets.Button(description="Pause", icon="pause")
@@ -215,8 +216,8 @@ class LearningDashboard:
                                                     tooltip="off: the agent acts but nothing is learned")
         self.episode_steps = widgets.BoundedIntText(value=steps, min=1, max=10**7,
                                                     description="steps/episode",
-                                                    style={"description_width": "90px"},
-                                                    layout=widgets.Layout(width="190px"))
+                                                    style={"description_width": "100px"},
+                                                    layout=widgets.Layout(width="200px"))
         self.counter = widgets.HTML()
         self.status = widgets.HTML()
         # Policy
@@ -234,7 +235,7 @@ class LearningDashboard:
                                                          step=0.05, description="temperature",
                                                          readout_format=".2f", **slider)
         self.evaluate_button = widgets.Button(
-            description="Evaluate greedily", icon="check",
+            description="Evaluate greedily", icon="check", layout=widgets.Layout(width="170px"),
             tooltip="Greedy policy and learning off: how good is what was learned?")
         # Algorithm
         self.algorithm_dropdown = widgets.Dropdown(options=ALGORITHMS, value=algorithm,

@@ -71,6 +71,8 @@ class RewardEditor:
         live: start in live mode: rewards not yet observed are drawn pale
             (use :meth:`watch` or :meth:`record` to feed it).
         cell: cell size in pixels (default: fits the grid in about 560 px).
+        editing: show the editing panel (cell picker, fields, size, files); the
+            dashboard's live table leaves it out.
 
     Attributes:
         world: the GridWorld being edited (a new object after :meth:`resize` or :meth:`load`).
@@ -90,7 +92,8 @@ class RewardEditor:
         editor            # show it
     """
 
-    def __init__(self, world=None, *, Q=None, live: bool = False, cell: float | None = None) -> None:
+    def __init__(self, world=None, *, Q=None, live: bool = False, cell: float | None = None,
+                 editing: bool = True) -> None:
         self.world = _as_gridworld(world)
         self.Q = Q
         self.cell = cell
@@ -104,17 +107,19 @@ class RewardEditor:
         self._best = BestGaitCache()
         self._filling = False  # True while the fields are being filled from the world
         self._lock = threading.RLock()
-        self._build()
+        self._build(editing)
         self.select(self.selected)
 
     # --- widgets ----------------------------------------------------------------------------
 
-    def _build(self) -> None:
+    def _build(self, editing: bool) -> None:
         self.picture = widgets.HTML(layout=widgets.Layout(overflow="auto"))
         self.view_buttons = widgets.ToggleButtons(options=VIEWS, value="rewards",
                                                   style={"button_width": "90px"})
-        self.learned_box = widgets.Checkbox(value=True, description="learned gait", indent=False)
-        self.best_box = widgets.Checkbox(value=False, description="best gait", indent=False)
+        self.learned_box = widgets.Checkbox(value=True, description="learned gait", indent=False,
+                                            layout=widgets.Layout(width="auto", margin="0 0 0 12px"))
+        self.best_box = widgets.Checkbox(value=False, description="best gait", indent=False,
+                                         layout=widgets.Layout(width="auto", margin="0 0 0 12px"))
         self.cell_dropdown = widgets.Dropdown(description="cell", layout=widgets.Layout(width="150px"))
         self.reward_fields = {a: widgets.FloatText(description=a.name.capitalize(),
                                                    layout=widgets.Layout(width="150px"))
@@ -170,7 +175,7 @@ class RewardEditor:
         side = widgets.VBox([self.picker, cell_panel, size_panel, file_panel])
         self.widget = widgets.VBox([
             widgets.HBox([self.view_buttons, self.learned_box, self.best_box]),
-            widgets.HBox([self.picture, side]),
+            widgets.HBox([self.picture, side] if editing else [self.picture]),
             self.status,
         ])
         self._rebuild_for_size()
