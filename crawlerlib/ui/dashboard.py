@@ -260,7 +260,8 @@ class LearningDashboard:
                                        layout=widgets.Layout(width="340px"))
         self.record_toggle = widgets.ToggleButton(description="Record", icon="circle",
                                                   tooltip="record the moves as a demonstration")
-        self.replay_button = widgets.Button(description="Replay into learner", icon="repeat")
+        self.replay_button = widgets.Button(description="Replay into learner", icon="repeat",
+                                            layout=widgets.Layout(width="180px"))
         self.demo_label = widgets.HTML("no demonstration recorded")
         # Environment
         self.environment_buttons = widgets.ToggleButtons(options=KINDS, value=SIMULATION)

@@ -107,6 +107,7 @@ class RewardEditor:
         self._best = BestGaitCache()
         self._filling = False  # True while the fields are being filled from the world
         self._lock = threading.RLock()
+        self.editing = bool(editing)
         self._build(editing)
         self.select(self.selected)
 
@@ -176,8 +177,7 @@ class RewardEditor:
         self.widget = widgets.VBox([
             widgets.HBox([self.view_buttons, self.learned_box, self.best_box]),
             widgets.HBox([self.picture, side] if editing else [self.picture]),
-            self.status,
-        ])
+        ] + ([self.status] if editing else []))
         self._rebuild_for_size()
 
     def _rebuild_for_size(self) -> None:
@@ -401,11 +401,12 @@ class RewardEditor:
         """The picture as an SVG string (what the widget shows)."""
         with self._lock:
             gaits = self.gaits()
+            selected = self.selected if self.editing else None
             if self.view_buttons.value == "q" and self.Q is not None:
-                return svg.q_values(self.Q, self.world, selected=self.selected, current=self.current,
+                return svg.q_values(self.Q, self.world, selected=selected, current=self.current,
                                     gaits=gaits, cell=self.cell)
             observed = self.observed if self.live else None
-            return svg.reward_table(self.world, selected=self.selected, current=self.current,
+            return svg.reward_table(self.world, selected=selected, current=self.current,
                                     observed=observed, gaits=gaits, cell=self.cell)
 
     def redraw(self) -> None:
