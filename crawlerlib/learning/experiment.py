@@ -181,7 +181,15 @@ class Experiment:
                 self._seeded = True
                 self.agent.begin_episode(state, info)
                 self._need_reset = False
-            transition, td_error = self.agent.step(self.env)
+            try:
+                transition, td_error = self.agent.step(self.env)
+            except LookupError:
+                raise  # e.g. a human trainer with nothing queued yet: the episode goes on
+            except Exception:
+                # The environment is in an unknown state (a robot fault, say): the next
+                # step starts a new episode, which asks a robot where it really is.
+                self._need_reset = True
+                raise
             self.step_in_episode += 1
             self.total_steps += 1
             self._episode_reward += transition.reward
