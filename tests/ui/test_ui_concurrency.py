@@ -67,7 +67,7 @@ def test_random_clicks_during_a_run_keep_everything_consistent(seed):
     try:
         ops = operations(d, rng)
         d.start()
-        for _ in range(80):
+        for _ in range(120):
             rng.choice(ops)()
             time.sleep(rng.uniform(0, 0.01))
             check(d)
