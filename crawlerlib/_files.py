@@ -32,3 +32,17 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically and return the path."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def header_problem(header: object, file_format: str, version: int, what: str) -> str | None:
+    """What is wrong with a file's ``{"format": ..., "version": ...}`` header, or ``None``.
+
+    Every file we write starts with such a header, so a loader can tell a file of
+    another kind or of a newer crawlerlib from a damaged one.
+    """
+    if not isinstance(header, dict) or header.get("format") != file_format:
+        return f"not a crawlerlib {what} file (no \"format\": \"{file_format}\")"
+    if header.get("version") != version:
+        return (f"{what} format version {header.get('version')!r}; "
+                f"this crawlerlib reads version {version}")
+    return None

@@ -75,3 +75,22 @@ def _describe(low, high, low_open, high_open) -> str:
 
 def _fmt(x: float) -> str:
     return f"{x:g}"
+
+
+def checked_property(name: str, low: float | None = None, high: float | None = None, *,
+                     low_open: bool = False, high_open: bool = False) -> property:
+    """A property whose every assignment goes through :func:`check_number`.
+
+    Learners and policies use it for α, γ, λ, ε and the temperature, so a slider
+    may change them between two steps and a wrong value still fails at once::
+
+        class QLearning:
+            alpha = checked_property("alpha", 0, 1, low_open=True)
+    """
+    attr = "_" + name
+
+    def setter(self, value) -> None:
+        setattr(self, attr, check_number(name, value, low, high,
+                                         low_open=low_open, high_open=high_open))
+
+    return property(lambda self: getattr(self, attr), setter)

@@ -18,21 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib._validate import check_choice, check_int, check_number, checked_property
 from crawlerlib.continuous.features import check_feature_map
 
 TRACES = ("replacing", "accumulating")
 _CACHE_SIZE = 4  # a step needs the features of the state and of the next state
 
-
-def _checked(name: str, low: float, high: float, low_open: bool = False):
-    """A property whose assignments are validated (α, γ, λ may change between two steps)."""
-    attr = "_" + name
-
-    def setter(self, value):
-        setattr(self, attr, check_number(name, value, low, high, low_open=low_open))
-
-    return property(lambda self: getattr(self, attr), setter)
 
 
 class LinearQ:
@@ -177,9 +168,9 @@ class LinearQ:
 class _LinearTD:
     """Shared parts of the semi-gradient learners: α, γ, λ, the traces, the update."""
 
-    alpha = _checked("alpha", 0.0, 1.0, low_open=True)
-    gamma = _checked("gamma", 0.0, 1.0)
-    lam = _checked("lam", 0.0, 1.0)
+    alpha = checked_property("alpha", 0.0, 1.0, low_open=True)
+    gamma = checked_property("gamma", 0.0, 1.0)
+    lam = checked_property("lam", 0.0, 1.0)
 
     def __init__(self, Q: LinearQ, alpha: float, gamma: float, lam: float,
                  traces: str) -> None:

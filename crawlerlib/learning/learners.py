@@ -10,26 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_number
+from crawlerlib._validate import check_choice, checked_property
 from crawlerlib.learning.agent import Transition
-
-
-def _checked(name: str, low: float, high: float, low_open: bool = False):
-    """A property whose assignments are validated (used for α, γ, λ)."""
-    attr = "_" + name
-
-    def setter(self, value):
-        setattr(self, attr, check_number(name, value, low, high, low_open=low_open))
-
-    return property(lambda self: getattr(self, attr), setter)
 
 
 class TDLearner:
     """Shared parts: the table, α and γ. Subclasses define :meth:`target`."""
 
     needs_next_action = False
-    alpha = _checked("alpha", 0.0, 1.0, low_open=True)
-    gamma = _checked("gamma", 0.0, 1.0)
+    alpha = checked_property("alpha", 0.0, 1.0, low_open=True)
+    gamma = checked_property("gamma", 0.0, 1.0)
 
     def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9) -> None:
         self.Q = Q
@@ -101,7 +91,7 @@ class _TraceLearner(TDLearner):
     """Eligibility traces: every recently visited (s, a) shares in each TD error."""
 
     needs_next_action = True
-    lam = _checked("lam", 0.0, 1.0)
+    lam = checked_property("lam", 0.0, 1.0)
 
     def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9, lam: float = 0.8,
                  traces: str = "replacing") -> None:

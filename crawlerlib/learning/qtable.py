@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawlerlib._files import atomic_write_bytes
+from crawlerlib._files import atomic_write_bytes, header_problem
 from crawlerlib._validate import check_number
 from crawlerlib.worlds.actions import N_ACTIONS
 
@@ -118,11 +118,9 @@ class QTable:
         except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError) as error:
             # TypeError: a plain .npy file loads as one array, not as a table's archive
             raise QTableFileError(f"{path} is not a readable Q-table file ({error})") from None
-        if not isinstance(header, dict) or header.get("format") != FORMAT:
-            raise QTableFileError(f"{path} is not a crawlerlib Q-table file")
-        if header.get("version") != VERSION:
-            raise QTableFileError(f"{path} has Q-table format version {header.get('version')!r};"
-                                  f" this crawlerlib reads version {VERSION}")
+        problem = header_problem(header, FORMAT, VERSION, "Q-table")
+        if problem:
+            raise QTableFileError(f"{path}: {problem}")
         rows, cols = header.get("rows"), header.get("cols")
         shape = (rows * cols, N_ACTIONS) if isinstance(rows, int) and isinstance(cols, int) else None
         if shape is None or values.shape != shape or valid.shape != shape:

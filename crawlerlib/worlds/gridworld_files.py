@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawlerlib._files import atomic_write_text
+from crawlerlib._files import atomic_write_text, header_problem
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.labels import cell_label, parse_cell
@@ -82,11 +82,9 @@ def from_json(text: str) -> GridWorld:
         document = json.loads(text)
     except json.JSONDecodeError as error:
         raise GridWorldFileError(f"not valid JSON ({error})") from None
-    if not isinstance(document, dict) or document.get("format") != FORMAT:
-        raise GridWorldFileError(f"not a crawlerlib grid-world file (no \"format\": \"{FORMAT}\")")
-    if document.get("version") != VERSION:
-        raise GridWorldFileError(f"format version {document.get('version')!r}; "
-                                 f"this crawlerlib reads version {VERSION}")
+    problem = header_problem(document, FORMAT, VERSION, "grid-world")
+    if problem:
+        raise GridWorldFileError(problem)
     rows, cols = _size(document.get("rows"), document.get("cols"))
     world = _new_world(rows, cols, start=document.get("start", "A0"),
                        slip=document.get("slip", 0.0), max_steps=document.get("max_steps", 100))
