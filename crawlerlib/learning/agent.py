@@ -85,15 +85,20 @@ class Agent:
         action = self.choose_action()
         next_state, reward, terminated, truncated, info = env.step(action)
         next_mask = info.get("action_mask")
-        next_action = None
+        next_action, committed = None, False
         if not terminated and any(getattr(o, "needs_next_action", False) for o in self.observers):
-            next_action = int(self.policy.select(next_state, next_mask))
+            next_action, committed = self.policy.plan_next(next_state, next_mask)
         transition = Transition(self.state, action, reward, next_state, terminated, truncated,
                                 next_action, next_mask, info)
         td_error = self.tell(transition)
         self.policy.after_step()
-        self.state, self.mask, self._next_action = next_state, next_mask, next_action
+        self.state, self.mask = next_state, next_mask
+        self._next_action = next_action if committed else None
         return transition, td_error
+
+    def forget_next_action(self) -> None:
+        """Choose the next action afresh (after the policy or the learners changed)."""
+        self._next_action = None
 
     def tell(self, transition: Transition) -> float | None:
         """Pass a transition to every observer; return the first TD error reported."""

@@ -33,9 +33,15 @@ class History:
     td_error: list = field(default_factory=list)
     epsilon: list = field(default_factory=list)
     next_action: list = field(default_factory=list)
+    #: Keep only about the last ``limit`` steps (None: all), so a run of hours fits in memory.
+    limit: int | None = None
 
     def __len__(self) -> int:
         return len(self.reward)
+
+    def _columns(self) -> list[list]:
+        return [self.episode, self.state, self.action, self.reward, self.next_state,
+                self.terminated, self.truncated, self.td_error, self.epsilon, self.next_action]
 
     def append(self, episode: int, transition: Transition, td_error, epsilon) -> None:
         self.episode.append(episode)
@@ -48,6 +54,9 @@ class History:
         self.td_error.append(np.nan if td_error is None else td_error)
         self.epsilon.append(epsilon)
         self.next_action.append(transition.next_action)
+        if self.limit is not None and len(self) >= self.limit + max(1, self.limit // 4):
+            for column in self._columns():  # trim in chunks: deleting one by one is slow
+                del column[:-self.limit]
 
     @property
     def rewards(self) -> np.ndarray:
@@ -98,10 +107,13 @@ class Experiment:
         steps: step limit per episode (≥ 1); the crawler never ends an episode by itself.
         seed: seed for the environment's first reset (reproducible runs).
         progress: show a progress bar (tqdm) during :meth:`run`.
+        history_limit: keep only about the last this many steps in :attr:`history`
+            (``None``: all of them).
     """
 
     def __init__(self, agent: Agent, env, episodes: int = 1, steps: int = 300, *,
-                 seed: int | None = None, progress: bool = False) -> None:
+                 seed: int | None = None, progress: bool = False,
+                 history_limit: int | None = None) -> None:
         if not isinstance(agent, Agent):
             raise ValueError(f"agent must be a crawlerlib Agent, got {agent!r}")
         self.agent = agent
@@ -110,7 +122,9 @@ class Experiment:
         self.steps = check_int("steps", steps, 1)
         self.seed = seed
         self.progress = progress
-        self.history = History()
+        if history_limit is not None:
+            history_limit = check_int("history_limit", history_limit, 1)
+        self.history = History(limit=history_limit)
         self.lock = threading.RLock()
         self.episode = 0
         self.step_in_episode = 0

@@ -63,6 +63,15 @@ class Policy:
     def after_step(self) -> None:
         """Called once after every step (decaying policies use it)."""
 
+    def plan_next(self, state, mask=None) -> tuple[int, bool]:
+        """The next action, chosen early for an on-policy learner such as SARSA.
+
+        Returns ``(action, committed)``: ``committed`` is False when the action is
+        only a stand-in for the learner and the agent should choose again when
+        the step comes (a human trainer whose person has not decided yet).
+        """
+        return self.select(state, mask), True
+
     def seed(self, seed: int | None) -> None:
         """Restart the random generator."""
         self.rng = np.random.default_rng(seed)
@@ -223,6 +232,9 @@ class HumanTrainer(Policy):
         super().__init__(values, seed)
         self.fallback = fallback
         self.queue: deque = deque()
+        #: Queued moves that were not possible where the robot was, and so were skipped
+        #: (like the Teachingbox's action filter, which sent nothing for them).
+        self.skipped: list[int] = []
 
     def push(self, action) -> None:
         """Queue an action (0–3, an ``Action``, its name, or ``"greedy"``)."""
@@ -244,6 +256,8 @@ class HumanTrainer(Policy):
         return len(self.queue)
 
     def select(self, state, mask=None) -> int:
+        while self.queue and self.queue[0] != GREEDY and mask is not None and not mask[self.queue[0]]:
+            self.skipped.append(self.queue.popleft())
         if not self.queue:
             if self.fallback is None:
                 raise LookupError("the human trainer has no action queued: push one first")
@@ -254,6 +268,13 @@ class HumanTrainer(Policy):
                 raise ValueError("'greedy' needs the trainer to know the Q-table: HumanTrainer(Q)")
             return self._pick(best_actions(self._action_values(state), mask))
         return int(choice)
+
+    def plan_next(self, state, mask=None) -> tuple[int, bool]:
+        """With nothing queued, the greedy action stands in for an on-policy learner,
+        and the person's next push decides what the robot really does."""
+        if self.queue or self.fallback is not None or self.values is None:
+            return self.select(state, mask), True
+        return self._pick(best_actions(self._action_values(state), mask)), False
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         if self.queue and self.queue[0] != GREEDY:

@@ -33,7 +33,7 @@ from crawlerlib.learning.agent import Agent
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
-from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax, best_actions
+from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor
@@ -61,35 +61,6 @@ HISTORY_LIMIT = 50_000
 KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
         "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
 _ERROR = '<span style="color:#c62828"><b>{}</b></span>'
-
-
-class ScreenedTrainer(HumanTrainer):
-    """The dashboard's human trainer: it skips impossible moves and never stalls a step.
-
-    - A queued move that is not possible where the robot is gets skipped (the
-      robot's action filter sends nothing for it, as in the Teachingbox);
-      otherwise a learner would learn a value for a move that cannot be made.
-      Skipped moves are kept in ``skipped`` for the status line.
-    - An on-policy learner (SARSA) asks for the *next* action in the middle of a
-      step. If the person has not queued it yet, the greedy action stands in
-      (``stood_in`` is set) and the dashboard lets the person's next push decide
-      what the robot really does next.
-    """
-
-    def __init__(self, values=None, seed: int | None = None) -> None:
-        super().__init__(values, seed=seed)
-        self.skipped: list[int] = []
-        self.stood_in = False
-        self.agent = None  # set by the dashboard: tells the current from the next action
-
-    def select(self, state, mask=None) -> int:
-        while self.queue and self.queue[0] != "greedy" and mask is not None and not mask[self.queue[0]]:
-            self.skipped.append(self.queue.popleft())
-        for_next = self.agent is not None and state != self.agent.state
-        if not self.queue and for_next:
-            self.stood_in = True
-            return int(self.rng.choice(best_actions(self._action_values(state), mask)))
-        return super().select(state, mask)
 
 
 def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
@@ -163,7 +134,7 @@ class LearningDashboard:
             "ε-greedy": EpsilonGreedy(self.Q, epsilon, seed=seed),
             "Softmax": Softmax(self.Q, temperature, seed=None if seed is None else seed + 1),
             "Greedy": Greedy(self.Q, seed=None if seed is None else seed + 2),
-            "Human trainer": ScreenedTrainer(self.Q, seed=None if seed is None else seed + 3),
+            "Human trainer": HumanTrainer(self.Q, seed=None if seed is None else seed + 3),
         }
         self.learner = make_learner(algorithm, self.Q, alpha=alpha, gamma=gamma, lam=lam)
         self.agent = Agent(self.policies[policy])
@@ -194,7 +165,8 @@ class LearningDashboard:
             previous.close()
 
     def _new_experiment(self, env, steps: int) -> Experiment:
-        experiment = Experiment(self.agent, env, episodes=10**9, steps=steps, seed=self.seed)
+        experiment = Experiment(self.agent, env, episodes=10**9, steps=steps, seed=self.seed,
+                                history_limit=HISTORY_LIMIT)
         experiment.add_step_observer(self._on_step)
         return experiment
 
@@ -453,11 +425,11 @@ class LearningDashboard:
         with self.lock:
             policy = self.agent.policy
             human = isinstance(policy, HumanTrainer)
-            if human and not policy.queue and self.agent._next_action is None:
+            if human and not policy.queue:
                 record = None  # nothing to do until a move is pushed
             else:
                 try:
-                    record = self._human_step(policy) if human else self.experiment.step()
+                    record = self.experiment.step()
                 except LookupError:
                     record = None  # every queued move was impossible: wait for the next push
                 except Exception:
@@ -472,14 +444,6 @@ class LearningDashboard:
             time.sleep(0.02)
         return record
 
-    def _human_step(self, trainer: ScreenedTrainer):
-        """A step with the person's queued move (see :class:`ScreenedTrainer`)."""
-        trainer.agent, trainer.stood_in = self.agent, False
-        record = self.experiment.step()
-        if trainer.stood_in:
-            self.agent._next_action = None  # the person's next push decides
-        return record
-
     def _on_step(self, experiment, record) -> None:
         """Step observer (runs inside the step, under the lock): feed the views."""
         transition = record.transition
@@ -492,9 +456,6 @@ class LearningDashboard:
         if self._recording and self.demonstration is not None:
             self.demonstration.append(record.episode, transition, record.td_error,
                                       getattr(self.agent.policy, "epsilon", np.nan))
-        history = experiment.history
-        if len(history) > HISTORY_LIMIT:
-            _trim(history, HISTORY_LIMIT // 2)
 
     def reset(self) -> None:
         """Pause and forget everything learned: Q back to its initial value, a fresh episode."""
@@ -542,7 +503,7 @@ class LearningDashboard:
             raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {name!r}")
         with self.lock:
             self.agent.policy = self.policies[name]
-            self.agent._next_action = None  # the new policy chooses the next action itself
+            self.agent.forget_next_action()  # the new policy chooses the next action itself
         self._sync(self.policy_dropdown, name)
         self._update_enabled()
 
@@ -570,7 +531,7 @@ class LearningDashboard:
         if self.learner in self.agent.observers:
             self.agent.remove_observer(self.learner)
             self.agent.add_observer(learner)
-            self.agent._next_action = None
+            self.agent.forget_next_action()
         self.learner = learner
 
     def set_initial(self, value: float) -> None:
@@ -599,7 +560,7 @@ class LearningDashboard:
                     self.learner.begin_episode()  # no traces from before the pause in learning
             elif not on and watching:
                 self.agent.remove_observer(self.learner)
-            self.agent._next_action = None
+            self.agent.forget_next_action()
         self._sync(self.learning_toggle, bool(on))
         self.learning_toggle.description = "Learning on" if on else "Learning off"
         self.learning_toggle.button_style = "" if on else "danger"
@@ -786,8 +747,3 @@ def _nearest_speed(speed: float | None) -> int:
     return min((value for _, value in SPEEDS if value), key=lambda value: abs(value - speed))
 
 
-def _trim(history: History, keep: int) -> None:
-    """Keep only the last ``keep`` steps of a history (the dashboard may run for hours)."""
-    for name in ("episode", "state", "action", "reward", "next_state", "terminated", "truncated",
-                 "td_error", "epsilon"):
-        del getattr(history, name)[:-keep]
