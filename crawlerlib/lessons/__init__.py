@@ -13,6 +13,8 @@ from crawlerlib.lessons.checks import (
     check_epsilon_greedy,
     check_gait,
     check_greedy_action,
+    check_linear_value,
+    check_parse_reply,
     check_reward_model,
     check_sarsa_update,
     check_smallest_gamma,
@@ -20,5 +22,15 @@ from crawlerlib.lessons.checks import (
     check_state_index,
     check_td_update,
 )
-from crawlerlib.lessons.pictures import Picture, filmstrip, robot_picture
+from crawlerlib.lessons.experiments import (
+    episode_lengths,
+    finite,
+    progress,
+    race_mean,
+    race_table,
+    scratch_folder,
+    summary,
+    sweep_table,
+)
+from crawlerlib.lessons.pictures import Picture, filmstrip, line_picture, robot_picture, surface_plot, tile
 from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid

@@ -164,12 +164,12 @@ def check_state_index(fn: Callable[[int, int, int, int], int]) -> Verdict:
     return _report(name, body)
 
 
-def check_gait(actions, world, start: str = "A3") -> Verdict:
+def check_gait(actions, world, start: str = "A3", better_than: float = 0.0) -> Verdict:
     """Check a list of actions that should walk a forward gait from ``start``.
 
     The actions must be possible moves, must come back to ``start`` (a gait is a
-    cycle the robot can repeat for ever) and must earn a positive reward per step
-    in ``world``'s expected reward table (a GridWorld or CrawlerSim).
+    cycle the robot can repeat for ever) and must earn more than ``better_than``
+    per step in ``world``'s expected reward table (a GridWorld or CrawlerSim).
     """
     name = "gait"
     grid = world.to_gridworld() if hasattr(world, "to_gridworld") else world
@@ -206,12 +206,14 @@ def check_gait(actions, world, start: str = "A3") -> Verdict:
                             f"  walked: {walk}",
                             "  hint: add moves that lead back to where you started (as many DOWN "
                             "as UP, as many RIGHT as LEFT)."])
-        if per_step <= 0:
-            raise _Outcome([f"{FAIL} {name}: this cycle does not move the robot forward.",
+        if per_step <= better_than:
+            what = "does not move the robot forward" if per_step <= 0 else \
+                f"earns no more than {better_than:g} per step"
+            raise _Outcome([f"{FAIL} {name}: this cycle {what}.",
                             f"  walked: {walk}",
-                            f"  reward per step: {per_step:.2f} (expected more than 0)",
-                            "  hint: the body moves when the arm pulls while touching the ground "
-                            "(rows 3–4) and lifts before it pushes back."])
+                            f"  reward per step: {per_step:.2f} (expected more than {better_than:g})",
+                            "  hint: the body moves when the arm pulls while the tip is on the "
+                            "ground, and the arm should travel back through the air."])
         return [f"walked: {walk}", f"reward per step: {per_step:.2f}"]
 
     return _report(name, body)
@@ -243,8 +245,8 @@ def check_reward_model(model, measured, *, show: int = 5) -> Verdict:
         measured: the measured table (a GridWorld, or a CrawlerSim's noise-free table).
         show: how many disagreeing moves to list.
     """
-    from crawlerlib.lessons.text import cycle_reward
     from crawlerlib.learning.evaluation import best_gait
+    from crawlerlib.lessons.text import cycle_reward
 
     name = "reward model"
     real = measured.to_gridworld() if hasattr(measured, "to_gridworld") else measured
@@ -267,8 +269,8 @@ def check_reward_model(model, measured, *, show: int = 5) -> Verdict:
         best = best_gait(real)
         lines = [f"right sign (forward / backward / nothing) on {share:.0%} of the possible moves.",
                  f"your model's best gait: {planned}",
-                 f"  on the measured robot it earns {walked:.2f} per step "
-                 f"(the measured best gait: {best.reward_per_step:.2f}).",
+                 f"  walked on the robot's table it earns {walked:.2f} per step "
+                 f"(the best gait there: {best.reward_per_step:.2f}).",
                  ]
         wrong = [(abs(mine[s, a] - truth[s, a]), s, a) for s, a in zip(*np.nonzero(valid & ~agree))]
         if wrong:
@@ -728,6 +730,94 @@ def check_greedy_action(fn: Callable) -> Verdict:
                     hint = "among the actions with mask 1, return the one with the highest value."
                 raise _wrong(name, case, f"{want} ({Action(want).name})", got, hint)
         return ["the robot never tries a move beyond a joint's limit."]
+
+    return _report(name, body)
+
+
+def check_parse_reply(fn: Callable) -> Verdict:
+    """Check ``parse_reply(frame) -> (x, y, reward)`` for the robot's 5-byte reply.
+
+    A reply is ``[type][length = 3][x][y][reward]``: ``x`` the column, ``y`` the
+    row, and the reward a *signed* byte (0xFA is −6). Catches reading the reward
+    as unsigned, swapping x and y, and reading from the wrong position.
+    """
+    name = "parse_reply"
+    cases = [(bytes([0x1B, 3, 1, 3, 17]), (1, 3, 17)),
+             (bytes([0x1B, 3, 2, 4, 0xFA]), (2, 4, -6)),
+             (bytes([0x1E, 3, 4, 0, 0x00]), (4, 0, 0)),
+             (bytes([0x1B, 3, 0, 2, 0x80]), (0, 2, -128)),
+             (bytes([0x1B, 3, 3, 1, 0x7F]), (3, 1, 127))]
+
+    def body():
+        for frame, want in cases:
+            case = "frame = bytes([" + ", ".join(f"0x{b:02X}" for b in frame) + "])"
+            got = _call(name, fn, case, frame)
+            if _is_stub_value(got):
+                raise _Outcome([f"{TODO} {name}: not done yet — your function returned {got!r}. "
+                                "Did you forget `return x, y, reward`?"])
+            try:
+                x, y, reward = (int(v) for v in got)
+            except (TypeError, ValueError):
+                raise _wrong(name, case, want, got, "return three numbers: x, y, reward.") from None
+            if (x, y, reward) != want:
+                if (x, y) == want[:2] and reward == frame[4] and frame[4] >= 0x80:
+                    hint = ("the reward is a *signed* byte: values from 0x80 up are negative "
+                            "(0xFA is −6). Subtract 256 from values ≥ 128, or use "
+                            "int.from_bytes(frame[4:5], 'big', signed=True).")
+                elif (x, y, reward) == (frame[1], frame[2], frame[3]):
+                    hint = ("frame[0] is the type and frame[1] the length (3); the data start at "
+                            "frame[2].")
+                elif (y, x) == want[:2]:
+                    hint = "x is the column (frame[2]) and y the row (frame[3]): you swapped them."
+                else:
+                    hint = "x = frame[2], y = frame[3], reward = frame[4] as a signed byte."
+                raise _wrong(name, case, want, (x, y, reward), hint)
+        return ["a reward byte 0xFA is −6 ticks: the robot was pushed back."]
+
+    return _report(name, body)
+
+
+# --- lesson 07: features -------------------------------------------------------------------
+
+
+def check_linear_value(fn: Callable) -> Verdict:
+    """Check ``linear_value(weights, active, action) -> Q(s, a)`` for tile coding.
+
+    ``weights`` is ``(actions, features)``; ``active`` lists the indices of the
+    features that are on (value 1) in state ``s``. ``Q(s, a)`` is the sum of the
+    action's weights of the active features. Catches summing all features,
+    indexing ``weights[active, action]``, averaging instead of summing, and
+    using another action's row.
+    """
+    import numpy as np
+
+    name = "linear_value"
+    weights = np.arange(24, dtype=float).reshape(3, 8) / 4 - 2.0
+    cases = [(np.array([0, 3, 5]), 0), (np.array([1, 2, 7]), 2), (np.array([6]), 1),
+             (np.array([0, 1, 2, 3]), 1)]
+
+    def body():
+        for active, action in cases:
+            case = (f"weights = np.arange(24).reshape(3, 8) / 4 - 2 (3 actions × 8 features), "
+                    f"active = {active.tolist()}, action = {action}")
+            got = _call(name, fn, case, weights.copy(), active.copy(), action)
+            got = _number(name, case, got)
+            want = float(weights[action, active].sum())
+            if not np.isclose(got, want):
+                hint = _diagnose(got, {
+                    "you added up *all* the action's weights; only the active features count "
+                    "(the others are 0): weights[action, active].sum().":
+                        weights[action].sum(),
+                    "you averaged: Q(s, a) is the *sum* of the active weights (each feature is 1).":
+                        weights[action, active].mean(),
+                    "rows are actions and columns features: weights[action, active], not "
+                    "weights[active, action].":
+                        weights[np.clip(active, 0, 2), action % 8].sum(),
+                    "you summed the active weights of every action: use only row `action`.":
+                        weights[:, active].sum(),
+                }, "Q(s, a) = Σ over the active features i of weights[a, i].")
+                raise _wrong(name, case, want, got, hint)
+        return ["Q(s, a) = w_a · φ(s): with tile coding, a sum of one weight per tiling."]
 
     return _report(name, body)
 

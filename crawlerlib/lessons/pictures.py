@@ -52,14 +52,60 @@ def filmstrip(env, actions, *, columns: int = 4, width: float = 240) -> Picture:
         walked.append(env.label(env.state))
         frames.append(svg.robot(env.last_poses, width=width, height=height,
                                 note=f"{a.name} to {env.label(env.state)}: reward {reward:g}"))
-    columns = max(1, min(columns, len(frames)))
-    rows = -(-len(frames) // columns)
+    return Picture(tile(frames, columns=columns),
+                   f"<{len(frames)} pictures of the robot: {' → '.join(walked)}, "
+                   f"{env.body_x:.1f} cm from the start>")
+
+
+def tile(drawings, *, columns: int = 4, gap: float = 6) -> str:
+    """Lay SVG drawings out in a grid (left to right, then down) as one SVG string."""
+    drawings = list(drawings)
+    if not drawings:
+        return '<svg xmlns="http://www.w3.org/2000/svg" width="0" height="0"/>'
+    sizes = [_size(d) for d in drawings]
+    width, height = max(w for w, _ in sizes), max(h for _, h in sizes)
+    columns = max(1, min(columns, len(drawings)))
+    rows = -(-len(drawings) // columns)
     placed = []
-    for i, frame in enumerate(frames):
-        x, y = (i % columns) * (width + 6), (i // columns) * (height + 6)
-        placed.append(re.sub(r"^<svg ", f'<svg x="{x:.0f}" y="{y:.0f}" ', frame, count=1))
-    total_w, total_h = columns * (width + 6) - 6, rows * (height + 6) - 6
-    drawing = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{total_w:.0f}" height="{total_h:.0f}" '
-               f'viewBox="0 0 {total_w:.0f} {total_h:.0f}">' + "".join(placed) + "</svg>")
-    return Picture(drawing, f"<{len(frames)} pictures of the robot: {' → '.join(walked)}, "
-                            f"{env.body_x:.1f} cm from the start>")
+    for i, drawing in enumerate(drawings):
+        x, y = (i % columns) * (width + gap), (i // columns) * (height + gap)
+        placed.append(re.sub(r"^<svg ", f'<svg x="{x:.0f}" y="{y:.0f}" ', drawing.lstrip(), count=1))
+    total_w, total_h = columns * (width + gap) - gap, rows * (height + gap) - gap
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{total_w:.0f}" height="{total_h:.0f}" '
+            f'viewBox="0 0 {total_w:.0f} {total_h:.0f}">' + "".join(placed) + "</svg>")
+
+
+def _size(drawing: str) -> tuple[float, float]:
+    width = re.search(r'width="([\d.]+)', drawing)
+    height = re.search(r'height="([\d.]+)', drawing)
+    return (float(width.group(1)) if width else 400.0, float(height.group(1)) if height else 250.0)
+
+
+def line_picture(values, *, label: str = "", title: str = "", width: float = 520,
+                 height: float = 160, log: bool = False) -> Picture:
+    """A small line chart of one series (e.g. steps per episode) as a :class:`Picture`."""
+    from crawlerlib.ui import svg
+
+    drawing = svg.line_chart([(list(values), "#1565c0", label)], width=width, height=height,
+                             title=title, log=log, x0=1)
+    return Picture(drawing, f"<chart: {title or label}, {len(values)} points>")
+
+
+def surface_plot(xs, ys, Z, *, labels=("x", "y", "z"), title: str = "", ax=None):
+    """A 3-D surface of ``Z[j, i]`` over ``xs[i]``, ``ys[j]`` (e.g. the mountain car's cost to go,
+    Sutton & Barto's Fig. 10.1). Returns the (3-D) axes."""
+    import numpy as np
+
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(6.0, 4.5))
+        ax = fig.add_subplot(projection="3d")
+    X, Y = np.meshgrid(xs, ys)
+    ax.plot_surface(X, Y, Z, cmap="viridis", linewidth=0, antialiased=True)
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.set_zlabel(labels[2])
+    if title:
+        ax.set_title(title)
+    return ax

@@ -18,7 +18,6 @@
 
 # %%
 import crawlerlib as cl
-import crawlerlib.lessons  # (loads cl.lessons; soon `import crawlerlib as cl` alone will do)
 
 world = cl.recorded_robot()
 print(cl.lessons.reward_table(world))

@@ -71,6 +71,8 @@ def test_gait_hints(capsys):
     assert "does not move the robot forward" in out
     _, out = run(capsys, checks.check_gait, [A.RIGHT, A.DOWN, A.LEFT, A.UP], world)
     assert "5.75" in out
+    ok, out = run(capsys, checks.check_gait, [A.RIGHT, A.DOWN, A.LEFT, A.UP], world, "A3", 6.0)
+    assert not ok and "earns no more than 6" in out
 
 
 # --- bellman_sweep -------------------------------------------------------------------------
@@ -344,3 +346,30 @@ def test_check_answer(capsys):
     assert "not done yet" in capsys.readouterr().out
     assert not checks.check_answer("near", "far", hints={"near": "look at γ"})
     assert "look at γ" in capsys.readouterr().out
+
+
+# --- parse_reply ---------------------------------------------------------------------------
+
+
+def test_parse_reply(capsys):
+    def right(frame):
+        return frame[2], frame[3], int.from_bytes(frame[4:5], "big", signed=True)
+
+    assert run(capsys, checks.check_parse_reply, right)[0]
+    assert_not_done(capsys, checks.check_parse_reply)
+    assert_fails(capsys, checks.check_parse_reply, lambda f: (f[2], f[3], f[4]), "*signed* byte")
+    assert_fails(capsys, checks.check_parse_reply,
+                 lambda f: (f[3], f[2], int.from_bytes(f[4:5], "big", signed=True)), "swapped")
+    assert_fails(capsys, checks.check_parse_reply, lambda f: (f[1], f[2], f[3]), "the data start")
+
+
+# --- linear_value --------------------------------------------------------------------------
+
+
+def test_linear_value(capsys):
+    assert run(capsys, checks.check_linear_value, lambda w, active, a: w[a, active].sum())[0]
+    assert_not_done(capsys, checks.check_linear_value)
+    assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[a].sum(), "*all*")
+    assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[a, active].mean(), "averaged")
+    assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[:, active].sum(), "every action")
+    assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[active, a].sum(), "IndexError")

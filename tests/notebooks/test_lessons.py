@@ -76,7 +76,9 @@ def test_lesson_shape(solution):
     assert "**You will**" in intro.source
     code = [c.source for c in nb.cells if c.cell_type == "code"]
     assert code[0].startswith("import crawlerlib as cl")
-    imports = [line for src in code for line in src.splitlines()
+    others = [c.source for c in nb.cells if c.cell_type == "code"
+              and authoring.EXERCISE not in c.metadata.get("tags", [])]  # exercises may use numpy
+    imports = [line for src in others for line in src.splitlines()
                if re.match(r"\s*(import|from) ", line)]
     assert all(line.startswith(("import crawlerlib", "from crawlerlib")) for line in imports), imports
     assert not any(re.search(r"while\s+True", src) for src in code)

@@ -1,0 +1,129 @@
+"""Summaries of experiments over many seeds, as text the lessons print (and nbval pins).
+
+A lesson's claim ("a large α with noisy rewards leaves the best gait more often")
+is shown as a small table over seeds, computed from a
+:func:`~crawlerlib.learning.batch.batch_run` result; the same numbers are
+asserted with more seeds in ``tests/notebooks/test_lesson_claims.py``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from crawlerlib.learning.evaluation import best_gait
+
+
+def progress(iterable, total: int | None = None, desc: str | None = None):
+    """``iterable`` with a progress bar (tqdm), or plain if tqdm is missing."""
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # pragma: no cover - tqdm is in environment.txt
+        return iterable
+    return tqdm(iterable, total=total, desc=desc)
+
+
+def gait_scores(result, world=None) -> np.ndarray:
+    """Reward per step of each run's final greedy gait."""
+    return np.array([g.reward_per_step for g in result.greedy_gaits(world)])
+
+
+def summary(result, world=None, last: int = 100, tol: float = 1e-9) -> dict:
+    """What a group of runs learned: counts and means (see :func:`sweep_table`)."""
+    world = result.world if world is None else world
+    best = best_gait(world).reward_per_step
+    scores = gait_scores(result, world)
+    out = {
+        "runs": result.runs,
+        "best": int(np.sum(scores >= best - tol)),
+        "forward": int(np.sum(scores > tol)),
+        "gait": float(scores.mean()),
+        "reward": float(np.asarray(result.rewards)[:, -last:].mean()),
+    }
+    if result.gait_rewards is not None:
+        out["at_best"] = float(np.mean(result.gait_rewards >= best - tol))
+    return out
+
+
+def sweep_table(result, by: str | None = None, *, world=None, last: int = 100,
+                show_gait: bool = False) -> str:
+    """One line per value of the parameter ``by``: how the runs with that value did.
+
+    Columns: the number of runs; how many end with the best gait (their greedy
+    policy walks it) and how many with a forward gait (reward per step > 0);
+    the mean reward per step of the final greedy gaits; the mean reward of the
+    last ``last`` steps (what the robot earned while still exploring); and, when
+    the batch tracked the gait after every step, the share of steps at which
+    the greedy gait was the best one.
+    """
+    groups = [(None, result)] if by is None else \
+        [(v, result.select(**{by: v})) for v in np.unique(result.param(by))]
+    tracked = result.gait_rewards is not None
+    head = f"{by or '':>8} | runs | best gait | forward | gait/step | last {last} steps"
+    head += " | steps at best" if tracked else ""
+    lines = [head, "-" * len(head)]
+    for value, group in groups:
+        s = summary(group, world, last)
+        name = "all" if value is None else f"{value:g}"
+        line = (f"{name:>8} | {s['runs']:>4} | {s['best']:>4} ({s['best'] / s['runs']:>4.0%}) | "
+                f"{s['forward'] / s['runs']:>6.0%}  | {s['gait']:>9.2f} | {s['reward']:>9.2f}")
+        if tracked:
+            line += f"     | {s['at_best']:>8.0%}"
+        lines.append(line)
+        if show_gait:
+            common, count = Counter(str(g) for g in group.greedy_gaits(world)).most_common(1)[0]
+            lines.append(f"{'':>8}   most common gait ({count} runs): {common}")
+    return "\n".join(lines)
+
+
+def scratch_folder(name: str = "crawlerlib-lessons"):
+    """A folder for the files a lesson writes (Q-tables, worlds), outside the course folder.
+
+    It is in the system's temporary folder, so running a lesson never adds files
+    to the notebooks' folder; the same folder is reused by later lessons.
+    """
+    import tempfile
+    from pathlib import Path
+
+    folder = Path(tempfile.gettempdir()) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def finite(Q) -> np.ndarray:
+    """Planned Q-values with the impossible moves' ``-inf`` replaced by 0 (to start a QTable from)."""
+    values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    return np.where(np.isfinite(values), values, 0.0)
+
+
+def race_table(results: dict, steps: int) -> str:
+    """Compare learners: ``results`` maps a name to ``(steps_to_best, rewards)``.
+
+    ``steps_to_best`` has one entry per run (``inf`` or ``None``: the run did not
+    end with the best gait); ``rewards`` is ``(runs, steps)``. One line per
+    learner: the share of runs that found the best gait and kept it, the median
+    number of steps they needed, and the mean reward per step over the whole run
+    (what learning cost on the way).
+    """
+    head = f"{'learner':<26} | runs | found best gait | median steps to it | reward/step"
+    lines = [head, "-" * len(head)]
+    for name, (to_best, rewards) in results.items():
+        to_best = np.array([np.inf if s is None else s for s in to_best], dtype=float)
+        found = np.isfinite(to_best)
+        median = f"{np.median(to_best[found]):>8.0f}" if found.any() else f"{'—':>8}"
+        lines.append(f"{name:<26} | {len(to_best):>4} | {found.sum():>4} ({found.mean():>4.0%})    |"
+                     f" {median}           | {np.mean(rewards):>8.2f}")
+    lines.append(f"(runs of {steps} steps; 'found' = the greedy gait was the best one at the end)")
+    return "\n".join(lines)
+
+
+def race_mean(entry) -> float:
+    """The mean reward per step of one :func:`race_table` entry ``(steps_to_best, rewards)``."""
+    return float(np.mean(entry[1]))
+
+
+def episode_lengths(history) -> list[int]:
+    """The number of steps of each episode in an experiment's history."""
+    counts = Counter(history.episode)
+    return [counts[e] for e in sorted(counts)]
