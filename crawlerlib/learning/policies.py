@@ -38,10 +38,15 @@ def _possible(mask, n: int) -> np.ndarray:
 
 
 def best_actions(values: np.ndarray, mask=None) -> np.ndarray:
-    """Indices of the possible actions whose value is the highest (all of them on ties)."""
-    possible = _possible(mask, len(values))
-    best = np.max(values[possible])
-    return np.flatnonzero(possible & (values == best))
+    """Indices of the possible actions whose value is the highest (all of them on ties).
+
+    Plain Python on the four numbers: for so few, that is several times faster than
+    numpy calls, and this runs at every step.
+    """
+    possible = _possible(mask, len(values)).tolist()
+    row = np.asarray(values, dtype=float).tolist()
+    top = max(v for v, ok in zip(row, possible) if ok)
+    return np.array([a for a, (v, ok) in enumerate(zip(row, possible)) if ok and v == top])
 
 
 class Policy:
