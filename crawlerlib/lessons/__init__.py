@@ -2,7 +2,9 @@
 
 Each ``check_*`` function calls the student's function on cases chosen to catch
 the classic bugs and prints what was expected, what came out and a hint; it
-returns ``True`` when the function is right. The notebook-building tools for
+returns a :class:`Verdict`, true when the function is right. The helpers print
+the lessons' tables and pictures (:mod:`.text`, :mod:`.pictures`) and summarise
+experiments over seeds (:mod:`.experiments`). The notebook-building tools for
 authors are in :mod:`crawlerlib.lessons.authoring`.
 """
 

@@ -3,9 +3,10 @@
 Every check calls the student's function on a few cases chosen to catch the
 classic bugs (an inverted ε comparison, always-random actions, a TD error with
 the wrong sign, the wrong γ, the row and column swapped ...), prints what was
-expected, what came out and a hint, and returns a :class:`Verdict` that is true when everything is
-right (it acts as ``True``/``False`` and shows nothing in a notebook). A function that still raises ``NotImplementedError`` (the stub in the
-student notebooks) gets "not done yet", never a traceback.
+expected, what came out and a hint, and returns a :class:`Verdict` that is
+true when everything is right (it acts as ``True``/``False`` and shows nothing
+in a notebook). A function that still raises ``NotImplementedError`` (the stub
+in the student notebooks) gets "not done yet", never a traceback.
 
 Where a wrong answer matches a known bug exactly, the hint names that bug; the
 known bugs are computed by small "wrong on purpose" versions of the right

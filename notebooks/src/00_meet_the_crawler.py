@@ -100,9 +100,10 @@ cl.lessons.robot_picture(sim)
 # strokes.
 
 # %%
+moves = ["DOWN", "DOWN", "DOWN", "RIGHT", "UP", "LEFT", "DOWN", "RIGHT", "UP", "LEFT",
+         "DOWN", "RIGHT"]
 trainer = cl.HumanTrainer()
-for move in ["DOWN", "DOWN", "DOWN", "RIGHT", "UP", "LEFT", "DOWN", "RIGHT", "UP", "LEFT",
-             "DOWN", "RIGHT"]:
+for move in moves:
     trainer.push(move)
 run = cl.Experiment(cl.Agent(trainer), cl.CrawlerSim(), steps=12, seed=0)
 history = run.run()
@@ -124,7 +125,7 @@ print("total:", sum(history.reward), "ticks in", len(history), "moves")
 # %% tags=["nbval-ignore-output"]
 dashboard = cl.ui.LearningDashboard(cl.CrawlerSim(), policy="Human trainer", seed=0)
 dashboard.set_learning(False)
-for move in ["DOWN", "DOWN", "DOWN", "RIGHT", "UP", "LEFT"] * 2:
+for move in moves:
     dashboard.push(move)
 dashboard
 

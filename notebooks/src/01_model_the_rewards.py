@@ -147,6 +147,14 @@ print(cl.lessons.reward_table(real, cycle=real_best))
 print("best gait of the real robot:", real_best)
 
 # %% [markdown]
+# The same table as the Teachingbox editor drew it (the paper's Fig. 5), with the best
+# gait drawn on top:
+
+# %%
+cl.lessons.Picture(cl.ui.svg.reward_table(real, gaits={"best": real_best}),
+                   "<the recorded robot's reward table with its best gait>")
+
+# %% [markdown]
 # ### Exercise 2 — reward per step
 #
 # A gait is judged by its **reward per step**: the total reward of one cycle divided by

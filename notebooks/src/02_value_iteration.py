@@ -91,6 +91,17 @@ for _ in range(3):
     print(cl.lessons.value_grid(sweep.V, world.rows, world.cols))
 
 # %% [markdown]
+# The stepper does the same one click at a time: *sweep* for one sweep, *play* to keep
+# going, and a γ slider to start again with another discount. It draws the values, the
+# greedy arrows, the largest change per sweep and the gait the arrows walk. (It comes
+# alive when you run the notebook; here it has done three sweeps.)
+
+# %% tags=["nbval-ignore-output"]
+stepper = cl.ui.ValueIterationStepper(world, gamma=0.9)
+stepper.run(3)
+stepper
+
+# %% [markdown]
 # The values grow, because every sweep adds another discounted step of reward, but
 # each change is smaller than the last one: the updates shrink by (at least) a factor γ
 # per sweep. `cl.value_iteration` sweeps until no value changes by more than `theta`
@@ -117,6 +128,12 @@ gait = cl.greedy_cycle(Q, world, start="A0")
 print(cl.lessons.policy_grid(Q, world, cycle=gait))
 print("greedy gait:", gait)
 print("best gait:  ", cl.best_gait(world))
+
+# %% [markdown]
+# As a picture: the values as colours, the greedy moves as arrows.
+
+# %%
+ax = cl.plots.value_map(V, world, Q=Q)
 
 # %% [markdown]
 # The greedy policy from the values is the best gait of the table: A3 → B3 → B4 → A4,

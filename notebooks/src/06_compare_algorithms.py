@@ -85,7 +85,7 @@ print("it was the best gait, for good, after", tracker.steps_to_best(), "steps")
 # seeds each. After every step we note whether the greedy gait is the best one;
 # *steps to it* is when it became the best and stayed so. `cl.batch_run` runs the TD
 # learners; the model-based learner plans after every step, so it runs one seed at a time
-# (20 seeds).
+# (12 seeds).
 
 # %%
 steps = 2000
@@ -97,7 +97,7 @@ for algorithm in ("q_learning", "sarsa", "q_lambda", "sarsa_lambda"):
 
 # %% tags=["nbval-ignore-output"]
 model_based = ([], [])
-for seed in cl.lessons.progress(range(20), desc="model-based runs"):
+for seed in cl.lessons.progress(range(12), desc="model-based runs"):
     Q = cl.QTable(world)
     agent = cl.Agent(cl.Greedy(Q, seed=seed))
     agent.add_observer(cl.ModelBasedLearner(Q, gamma=0.9, optimistic=100.0))

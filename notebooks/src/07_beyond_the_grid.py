@@ -124,8 +124,9 @@ cl.lessons.Picture(cl.lessons.tile(frames, columns=5), f"<{len(frames)} pictures
 #
 # For the mountain car, `−max_a Q(s, a)` is the number of steps the car expects to need
 # from state `s`: the **cost to go**. Sutton & Barto's Fig. 10.1 shows it as a surface
-# over position and velocity. The spiral ridge is the rocking: from the bottom at rest
-# the way out is long; moving fast in the right direction, it is short.
+# over position and velocity. The ridge is the rocking: from the bottom at rest the way
+# out is long; moving fast in the right direction, it is short. States the car never
+# visited keep their optimistic starting value 0 (the flat parts).
 
 # %%
 xs, ys, cost = Q.cost_to_go(car.low, car.high, points=41)

@@ -32,7 +32,7 @@ def test_every_lesson_has_source_solution_and_student_version():
     assert SOURCES, "no lesson sources in notebooks/src"
     assert [s.stem for s in SOURCES] == [s.stem for s in SOLUTIONS]
     for solution in SOLUTIONS:
-        assert authoring.student_path(solution).exists(), f"run scripts/make_student_notebooks.py"
+        assert authoring.student_path(solution).exists(), "run scripts/make_student_notebooks.py"
 
 
 def test_the_first_lesson_is_the_one_run_py_opens():
