@@ -31,7 +31,7 @@ from crawlerlib.learning.planning import model_of
 from crawlerlib.learning.policies import DECAYS
 from crawlerlib.worlds.actions import N_ACTIONS
 
-#: The learners ``batch_run`` knows, by name, and their single-agent classes.
+#: The learners ``batch_run`` knows, by name, and the single-agent classes they match.
 ALGORITHMS = {
     "q_learning": "QLearning",
     "sarsa": "Sarsa",
@@ -62,7 +62,7 @@ class BatchResult:
         Q: ``(runs, S, 4)`` each run's final Q-table.
         states: ``(runs,)`` the cell each run is in at the end.
         params: one dict per run: ``seed``, ``alpha``, ``gamma``, ``epsilon``,
-            ``initial`` (and ``lam`` for the λ learners).
+            ``initial`` (unused when ``Q0`` was given) and ``lam`` for the λ learners.
         algorithm: the learner's name, e.g. ``"q_learning"``.
         world: the environment's model as a GridWorld (for gaits).
         gait_rewards: ``(runs, steps)`` the greedy gait's reward per step after
