@@ -34,6 +34,25 @@ class TabularModel:
     valid: np.ndarray
     terminal: np.ndarray
 
+    def __post_init__(self) -> None:
+        """Check shapes and probabilities at once, so a wrong model fails here, not deep in planning."""
+        n = np.shape(self.rewards)[0] if np.ndim(self.rewards) == 2 else -1
+        expected = {"rewards": (n, 4), "valid": (n, 4), "terminal": (n,)}
+        for name, shape in expected.items():
+            if np.shape(getattr(self, name)) != shape or n < 1:
+                raise ValueError(f"{name} must have shape {shape} for a model of {n} states, "
+                                 f"got {np.shape(getattr(self, name))}")
+        if np.ndim(self.next_states) != 3 or np.shape(self.next_states)[:2] != (n, 4) \
+                or np.shape(self.probs) != np.shape(self.next_states):
+            raise ValueError(f"next_states and probs must both have shape ({n}, 4, K), "
+                             f"got {np.shape(self.next_states)} and {np.shape(self.probs)}")
+        if np.any((self.next_states < 0) | (self.next_states >= n)):
+            raise ValueError(f"next_states must be state numbers between 0 and {n - 1}")
+        if not (np.all(self.probs >= 0) and np.allclose(np.sum(self.probs, axis=-1), 1.0)):
+            raise ValueError("probs must be non-negative and sum to 1 over the outcomes of each (s, a)")
+        if not np.all(np.isfinite(self.rewards)):
+            raise ValueError("rewards must be finite numbers (no NaN or infinity)")
+
     @property
     def n_states(self) -> int:
         return int(self.rewards.shape[0])
