@@ -227,3 +227,36 @@ def test_sample_batch_of_a_deterministic_world_equals_step():
         world.reset(options={"start": int(s)})
         got = world.step(int(a))
         assert (got[0], got[1], got[2]) == (s2, r, t)
+
+
+# --- TabularModel -------------------------------------------------------------------------
+
+
+def model_arrays(n=3, k=2):
+    next_states = np.zeros((n, 4, k), dtype=int)
+    probs = np.full((n, 4, k), 1.0 / k)
+    return dict(next_states=next_states, probs=probs, rewards=np.zeros((n, 4)),
+                valid=np.ones((n, 4), bool), terminal=np.zeros(n, bool))
+
+
+def test_a_hand_made_model_plans():
+    arrays = model_arrays()
+    arrays["rewards"][:, 0] = 1.0
+    model = cl.TabularModel(**arrays)
+    V, _ = cl.value_iteration(model, gamma=0.5)
+    assert np.allclose(V, 2.0) and model.n_states == 3 and not model.deterministic
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"rewards": np.zeros((3, 3))}, r"rewards must have shape \(3, 4\)"),
+    ({"valid": np.ones((2, 4), bool)}, r"valid must have shape \(3, 4\)"),
+    ({"terminal": np.zeros(4, bool)}, r"terminal must have shape \(3,\)"),
+    ({"probs": np.full((3, 4, 3), 1 / 3)}, r"next_states and probs must both have shape \(3, 4, K\)"),
+    ({"next_states": np.full((3, 4, 2), 3)}, "next_states must be state numbers between 0 and 2"),
+    ({"probs": np.full((3, 4, 2), 0.4)}, "probs must be non-negative and sum to 1"),
+    ({"probs": np.stack([np.full((3, 4), 1.5), np.full((3, 4), -0.5)], -1)}, "non-negative"),
+    ({"rewards": np.full((3, 4), np.nan)}, "rewards must be finite"),
+])
+def test_bad_models_are_refused_where_they_are_made(change, message):
+    with pytest.raises(ValueError, match=message):
+        cl.TabularModel(**{**model_arrays(), **change})
