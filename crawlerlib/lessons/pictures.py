@@ -87,7 +87,7 @@ def line_picture(values, *, label: str = "", title: str = "", width: float = 520
     from crawlerlib.ui import svg
 
     drawing = svg.line_chart([(list(values), "#1565c0", label)], width=width, height=height,
-                             title=title, log=log, x0=1)
+                             title=title, log=log)
     return Picture(drawing, f"<chart: {title or label}, {len(values)} points>")
 
 

@@ -13,9 +13,11 @@
 # - switch learning on and let the robot improve on its own body;
 # - do the same with the dashboard's environment switch.
 #
-# No hardware needed: a **virtual robot** answers the paper's serial protocol on a
-# pseudo-terminal (a real serial device, e.g. `/dev/pts/3`), exactly as the crawler's
-# radio module does. Its body is the table recorded from the paper's real robot, so it
+# No hardware needed: a **virtual robot** answers the paper's serial protocol byte for
+# byte, exactly as the crawler's radio module does — here on a local network port
+# (`socket://127.0.0.1:…`, which the serial driver opens like a port, on every operating
+# system; `python -m crawlerlib.robot.virtual` in a terminal serves it on a real
+# pseudo-terminal device such as `/dev/pts/3` instead). Its body is the table recorded from the paper's real robot, so it
 # behaves like the real one — not like our simulator. With a real crawler, replace the
 # virtual robot's address by the robot's port (see section 6).
 
@@ -37,12 +39,12 @@ print("simulator's best gait:", cl.best_gait(sim))
 Q = cl.QTable(sim)
 agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.7, seed=0))
 agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-cl.Experiment(agent, sim, steps=3000, seed=0, progress=True).run()
+in_simulation = cl.Experiment(agent, sim, steps=3000, seed=0, progress=True).run()
 
 # %%
 sim_gait = cl.greedy_cycle(Q, sim)
 print("learned in simulation:", sim_gait)
-Q.save(cl.lessons.scratch_folder() / "simulation_q.npz")
+saved_to = Q.save(cl.lessons.scratch_folder() / "simulation_q.npz")
 
 # %% [markdown]
 # ## 2. The serial line
@@ -75,13 +77,14 @@ cl.lessons.check_parse_reply(parse_reply)
 #
 # ## 3. Connect to the (virtual) robot
 #
-# Start the virtual robot (in a background thread; `move_time=0` makes its moves
-# instant for this notebook — the hardware takes about 0.1 s) and connect
+# Start the virtual robot (in a background thread, on a free port of this computer;
+# `move_time=0` makes its moves instant for this notebook — the hardware takes about
+# 0.1 s) and connect
 # `cl.CrawlerRobot`, the Gymnasium environment that speaks the protocol. It is a normal
 # environment, like the simulator: `reset`, `step`, `valid_actions`…
 
 # %%
-virtual = cl.VirtualRobot(cl.recorded_robot(), move_time=0, seed=0).start()
+virtual = cl.VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0, seed=0).start()
 robot = cl.CrawlerRobot(virtual.url, baudrate=19200)
 state, info = robot.reset()
 print("connected; the robot reports that its arm is in", robot.label(state))

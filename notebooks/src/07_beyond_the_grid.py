@@ -93,7 +93,7 @@ Q = cl.LinearQ(coder, n_actions=3)
 agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.0, seed=1))
 agent.add_observer(cl.LinearSarsaLambda(Q, alpha=0.5 / 8, lam=0.9))
 climbing = cl.Experiment(agent, car, episodes=50, steps=5000, seed=1, progress=True)
-climbing.run()
+history = climbing.run()
 
 # %%
 steps_per_episode = [int(-r) for r in climbing.episode_rewards]
@@ -152,7 +152,7 @@ pole_Q = cl.LinearQ(pole_coder, n_actions=2)
 balancer = cl.Agent(cl.EpsilonGreedy(pole_Q, epsilon=0.0, seed=0))
 balancer.add_observer(cl.LinearSarsaLambda(pole_Q, alpha=0.5 / 8, gamma=0.99, lam=0.9))
 balancing = cl.Experiment(balancer, pole, episodes=60, steps=500, seed=0, progress=True)
-balancing.run()
+history = balancing.run()
 
 # %%
 lengths = cl.lessons.episode_lengths(balancing.history)
@@ -165,7 +165,7 @@ print("steps balanced, episodes 51–60:", lengths[-10:])
 # %%
 balancer.policy, balancer.observers = cl.Greedy(pole_Q, seed=0), []
 test = cl.Experiment(balancer, cl.PoleBalance(max_steps=500), episodes=5, steps=500, seed=100)
-test.run()
+history = test.run()
 held = cl.lessons.episode_lengths(test.history)
 print("steps held from five new starts:", held)
 cl.lessons.Picture(pole.to_svg(), "<the cart and its pole>")
