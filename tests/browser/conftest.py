@@ -356,6 +356,8 @@ def chromium(tmp_path_factory):
 @pytest.fixture
 def page(chromium, lab_server, request):
     """A fresh tab; on failure it saves a screenshot and prints the page's console errors."""
+    shot = SCREENSHOTS / f"failed-{request.node.name}.png"
+    shot.unlink(missing_ok=True)
     page = chromium.new_page()
     page.set_default_timeout(30_000)
     console: list[str] = []
@@ -367,7 +369,7 @@ def page(chromium, lab_server, request):
     if failed:
         SCREENSHOTS.mkdir(exist_ok=True)
         try:
-            page.screenshot(path=str(SCREENSHOTS / f"failed-{request.node.name}.png"), full_page=True)
+            page.screenshot(path=str(shot))
         except Exception as exc:  # the page may be gone; the report matters more
             console.append(f"(no failure screenshot: {exc})")
         print("\n--- browser console ---\n" + "\n".join(console[-40:]))

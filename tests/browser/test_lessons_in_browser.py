@@ -8,10 +8,17 @@ while it learns. Fixtures (the server, the browser, the Notebook driver) are in 
 from __future__ import annotations
 
 import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import nbformat
+import pytest
 
-from crawlerlib import __version__  # noqa: F401 - the package must import in this environment
+SCREENSHOTS = Path(__file__).resolve().parents[2] / "screenshots"  # git-ignored
 
 TINY = '''\
 import threading, time
@@ -74,3 +81,220 @@ def test_widgets_work_in_jupyterlab(lab_server, open_notebook):
           f"(sent at 25 per s); notebook opened in {nb.open_seconds:.1f} s")
     assert updates >= 10, "a background thread's widget updates do not reach the page"
     nb.kernel("stop.set()")
+
+
+# --- the lessons -----------------------------------------------------------------------------------
+#: The solution versions: every cell runs (the student versions stop at their first exercise).
+LESSONS = {
+    "00": "notebooks/solutions/00_meet_the_crawler.ipynb",
+    "03": "notebooks/solutions/03_q_learning.ipynb",
+    "05": "notebooks/solutions/05_from_simulation_to_the_robot.ipynb",
+}
+ARROWS = {"UP": "↑", "DOWN": "↓", "LEFT": "←", "RIGHT": "→"}
+
+
+class VirtualRobotProcess:
+    """``python -m crawlerlib.robot.virtual`` on a pty, started by the test; counts the commands it serves."""
+
+    def __init__(self, move_time: float = 0.02):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "crawlerlib.robot.virtual", "--verbose", "--move-time", str(move_time)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        first = self.proc.stdout.readline()
+        match = re.search(r" on (\S+)", first)
+        if not match:
+            self.stop()
+            raise RuntimeError(f"the virtual robot did not start: {first!r}")
+        self.url = match.group(1)
+        self.lines: list[str] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip())
+
+    @property
+    def walks(self) -> int:
+        """The WALK commands it has answered (one per step learned on it)."""
+        return sum(1 for line in self.lines if line.startswith("WALK"))
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@pytest.fixture
+def virtual_robot():
+    robot = VirtualRobotProcess()
+    try:
+        yield robot
+    finally:
+        robot.stop()
+
+
+class Dashboard:
+    """The LearningDashboard of a lesson, as the page shows it."""
+
+    def __init__(self, nb):
+        self.nb, self.page = nb, nb.page
+        start = self.page.locator("button.jupyter-button:text-is('Start')")
+        self.root = self.page.locator(".jp-OutputArea-output > .widget-vbox", has=start).last
+        self.counter = self.root.locator(".widget-html", has_text=re.compile(r"step \d+ · episode"))
+        self.robot = self.root.locator(".widget-html", has=self.page.locator("svg .wheel")).first
+
+    def button(self, name: str):
+        return self.root.locator(f"button.jupyter-button:text-is('{name}')")
+
+    def tab(self, title: str) -> None:
+        self.root.locator(".lm-TabBar-tab", has_text=title).first.click()
+
+    def slider(self, description: str):
+        label = self.page.locator(f"label.widget-label:text-is('{description}')")
+        return self.root.locator(".widget-slider", has=label)
+
+    def steps(self) -> int:
+        return int(re.search(r"step (\d+)", self.counter.inner_text()).group(1))
+
+    def drawing(self) -> str:
+        return self.robot.inner_html()
+
+    def wait_steps(self, more_than: int, timeout: float = 20_000) -> int:
+        self.page.wait_for_function(
+            """([el, n]) => Number((el.textContent.match(/step (\\d+)/) || [0, -1])[1]) > n""",
+            arg=[self.counter.element_handle(), more_than], timeout=timeout)
+        return self.steps()
+
+    def kernel(self, expression: str) -> str:
+        return self.nb.kernel(f"print({expression})").strip()
+
+    def set_policy(self, name: str) -> None:
+        self.tab("Policy")
+        dropdown = self.root.locator(".widget-dropdown", has=self.page.locator("label:text-is('policy')"))
+        dropdown.locator("select").select_option(name)
+        self.page.wait_for_function("el => !el.disabled",
+                                    arg=self.slider("ε").locator(".noUi-handle").element_handle())
+
+
+def _open_lesson(open_notebook, path: str):
+    """Open a lesson, run all its cells; returns the notebook and the seconds to the first drawn frame."""
+    started = time.perf_counter()
+    nb = open_notebook(path)
+    nb.run_all()
+    nb.page.locator(".jp-OutputArea-output svg .wheel").first.wait_for(timeout=180_000)
+    first_frame = time.perf_counter() - started
+    nb.wait_all_run()
+    return nb, first_frame
+
+
+def _check_human_trainer(dash: Dashboard) -> None:
+    """A move button moves the robot exactly one cell (and one step)."""
+    dash.button("Pause").click()
+    if dash.kernel("dashboard.experiment.step_in_episode") == "0":
+        # At an episode's end the next move starts a new episode in the start cell, not in
+        # the cell drawn: take one step first, so the robot is where the picture shows it.
+        before = dash.steps()
+        dash.button("Step").click()
+        dash.wait_steps(before)
+    dash.tab("Human trainer")
+    state = int(dash.kernel("dashboard.env.state"))
+    moves = dash.kernel("[cl.Action(a).name for a in dashboard.env.valid_actions(dashboard.env.state)]")
+    move = re.findall(r"'(\w+)'", moves)[0]
+    expected = int(dash.kernel(f"dashboard.env.successor[{state}, cl.Action.{move}]"))
+    before, drawing = dash.steps(), dash.drawing()
+    dash.button(f"{move.capitalize()} {ARROWS[move]}").click()
+    assert dash.wait_steps(before) == before + 1
+    dash.page.wait_for_function("([el, old]) => el.innerHTML !== old",
+                                arg=[dash.robot.element_handle(), drawing])
+    after = int(dash.kernel("dashboard.env.state"))
+    cols = int(dash.kernel("dashboard.env.cols"))
+    assert after == expected, f"{move} from state {state} should reach {expected}, reached {after}"
+    assert abs(after // cols - state // cols) + abs(after % cols - state % cols) == 1
+    assert dash.steps() == before + 1, "one click, one step"
+
+
+def _check_start_and_epsilon(dash: Dashboard, lesson: str) -> dict:
+    """Start animates the robot and the counter; the ε slider acts on the running policy."""
+    dash.set_policy("ε-greedy")
+    dash.nb.drag_slider(dash.slider("steps/s"), 1.0)
+    assert dash.slider("steps/s").locator(".widget-readout").inner_text() == "max"
+    before, drawing = dash.steps(), dash.drawing()
+    dash.button("Start").click()
+    dash.wait_steps(before + 50)
+    assert dash.drawing() != drawing, "the robot drawing did not change while learning"
+
+    # Performance: frames the page draws while learning, and the learning rate.
+    page = dash.page
+    page.evaluate("el => el.setAttribute('data-test-robot', '1')", dash.robot.element_handle())
+    t0, s0 = time.perf_counter(), dash.steps()
+    frames = dash.nb.count_changes("[data-test-robot]", 3.0)
+    elapsed, s1 = time.perf_counter() - t0, dash.steps()
+    fps, rate = frames / 3.0, (s1 - s0) / elapsed
+    print(f"\nlesson {lesson}: {fps:.1f} frames/s in the browser while learning at {rate:.0f} steps/s "
+          f"(the dashboard says: {dash.counter.inner_text()!r})")
+
+    # ε during the run.
+    slider = dash.slider("ε")
+    old = float(dash.kernel("dashboard.policy.epsilon"))
+    target = 0.6 if old < 0.4 else 0.1
+    dash.nb.drag_slider(slider, target)
+    shown = float(slider.locator(".widget-readout").inner_text())
+    assert abs(shown - target) < 0.05
+    deadline = time.monotonic() + 10
+    while (epsilon := float(dash.kernel("dashboard.policy.epsilon"))) != pytest.approx(shown):
+        if time.monotonic() > deadline:
+            break
+        time.sleep(0.2)  # the slider's message is on its way
+    assert epsilon == pytest.approx(shown), "the ε slider did not change the running policy's ε"
+    assert dash.kernel("dashboard.running") == "True", "moving ε stopped the run"
+    now = dash.steps()
+    dash.wait_steps(now + 50)
+    page.get_by_text(f"ε now {shown:.3f}").first.wait_for()  # the counter shows the new ε
+    return {"fps": fps, "steps_per_s": rate}
+
+
+def _check_virtual_robot(dash: Dashboard, robot: VirtualRobotProcess) -> None:
+    """The environment switch connects to the test's virtual robot and learning goes on there."""
+    dash.tab("Environment")
+    dash.button("Serial robot").click()
+    port = dash.root.locator(".widget-text", has=dash.page.locator("label:text-is('port')")).locator("input")
+    port.fill(robot.url)
+    port.press("Tab")
+    dash.button("Connect").click()
+    dash.root.get_by_text("now in the serial robot").wait_for(timeout=30_000)
+    assert dash.kernel("dashboard.environments.kind") == "Serial robot"
+    assert robot.url in dash.kernel("repr(dashboard.env)")
+    walks, before = robot.walks, dash.steps()
+    dash.button("Start").click()
+    dash.wait_steps(before + 20, timeout=30_000)
+    assert dash.kernel("dashboard.running") == "True"
+    deadline = time.monotonic() + 10
+    while robot.walks < walks + 20 and time.monotonic() < deadline:
+        time.sleep(0.2)  # it prints its log five times a second
+    assert robot.walks >= walks + 20, "the steps did not go to the virtual robot"
+    dash.button("Pause").click()
+    dash.button("Disconnect").click()
+
+
+@pytest.mark.parametrize("lesson", sorted(LESSONS))
+def test_lesson_dashboard_in_browser(lesson, open_notebook, virtual_robot):
+    """Run a lesson in JupyterLab and use its dashboard the way a student does."""
+    nb, first_frame = _open_lesson(open_notebook, LESSONS[lesson])
+    assert nb.errors() == [], f"lesson {lesson} raised in the browser"
+    assert nb.widget_reprs() == [], "widgets are shown as text: is jupyterlab_widgets installed?"
+    assert nb.page.locator(".jp-OutputArea-output .jupyter-widgets").count() > 20
+    print(f"\nlesson {lesson}: first drawn frame {first_frame:.1f} s after opening "
+          f"(open {nb.open_seconds:.1f} s, then Run All Cells)")
+    dash = Dashboard(nb)
+    dash.root.scroll_into_view_if_needed()
+    _check_start_and_epsilon(dash, lesson)
+    if lesson == "03":
+        SCREENSHOTS.mkdir(exist_ok=True)
+        dash.root.screenshot(path=str(SCREENSHOTS / "dashboard.png"))
+    _check_human_trainer(dash)
+    dash.set_policy("ε-greedy")
+    _check_virtual_robot(dash, virtual_robot)
