@@ -30,7 +30,10 @@ class Gait(NamedTuple):
 
 def _world_parts(world):
     """Deterministic successor table, expected rewards, possible actions and labels."""
-    grid = world.to_gridworld() if hasattr(world, "to_gridworld") else world
+    # A GridWorld is its own model; only a CrawlerSim needs its table copied out (per step
+    # in a GaitTracker, copying the grid world cost more than the whole walk).
+    has_model = hasattr(world, "model")
+    grid = world.to_gridworld() if hasattr(world, "to_gridworld") and not has_model else world
     model = model_of(grid)
     labels = grid.labels if hasattr(grid, "labels") else [str(s) for s in range(model.n_states)]
     return model.successor(), model.rewards, model.valid, model.terminal, labels, grid
@@ -60,11 +63,17 @@ def greedy_cycle(Q, world, start=None) -> Gait:
         mean expected reward per action on it. If the walk ends in a terminal
         cell, the cells walked and their mean reward.
     """
-    successor, rewards, valid, terminal, labels, grid = _world_parts(world)
+    parts = _world_parts(world)
+    if start is None:
+        start = getattr(world, "state", parts[-1].start)
+    return _greedy_walk(Q, parts, start)
+
+
+def _greedy_walk(Q, parts, start) -> Gait:
+    """:func:`greedy_cycle` on the world's parts (a GaitTracker computes them once)."""
+    successor, rewards, valid, terminal, labels, grid = parts
     values = np.where(valid, _values_of(Q), -np.inf)
     greedy = values.argmax(axis=1)
-    if start is None:
-        start = getattr(world, "state", grid.start)
     s = grid.state_index(start)
     seen: dict[int, int] = {}
     path: list[int] = []
@@ -175,9 +184,10 @@ class GaitTracker:
         self.world = world.to_gridworld() if hasattr(world, "to_gridworld") else world
         self.best = best_gait(self.world)
         self.series: list[float] = []
+        self._parts = _world_parts(self.world)  # the world is fixed: compute its model once
 
     def __call__(self, experiment, record) -> None:
-        gait = greedy_cycle(self.Q, self.world, start=record.transition.next_state)
+        gait = _greedy_walk(self.Q, self._parts, record.transition.next_state)
         self.series.append(gait.reward_per_step)
 
     def steps_to_best(self, tol: float = 1e-9) -> int | None:
