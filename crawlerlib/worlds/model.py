@@ -46,11 +46,12 @@ class TabularModel:
                 or np.shape(self.probs) != np.shape(self.next_states):
             raise ValueError(f"next_states and probs must both have shape ({n}, 4, K), "
                              f"got {np.shape(self.next_states)} and {np.shape(self.probs)}")
-        if np.any((self.next_states < 0) | (self.next_states >= n)):
+        if self.next_states.min() < 0 or self.next_states.max() >= n:
             raise ValueError(f"next_states must be state numbers between 0 and {n - 1}")
-        if not (np.all(self.probs >= 0) and np.allclose(np.sum(self.probs, axis=-1), 1.0)):
+        # min/max rather than np.allclose: this runs for every plan of a model-based learner
+        if self.probs.min() < 0 or np.abs(self.probs.sum(axis=-1) - 1.0).max() > 1e-8:
             raise ValueError("probs must be non-negative and sum to 1 over the outcomes of each (s, a)")
-        if not np.all(np.isfinite(self.rewards)):
+        if not np.isfinite(self.rewards).all():
             raise ValueError("rewards must be finite numbers (no NaN or infinity)")
 
     @property
