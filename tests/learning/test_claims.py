@@ -122,19 +122,13 @@ def test_a_300_step_lab_run_rarely_learns_the_best_gait(robot):
 
 
 def test_gamma_claim_on_the_simulator(sim):
-    # Needs much exploration: α = 1, ε = 0.6, 3000 steps; measured γ = 0.9 → 0.99, γ = 0.5 → 0
+    # A setting robust to the simulator's calibration: α = 1, ε = 0.6, 3000 steps. Measured
+    # γ = 0.9 → 0.99 and γ = 0.5 → 0 (CrawlerSim of commit 32f3da8, best gait 6.83 per step,
+    # where lesson 03's ε = 0.2 from Q = 0 found it in 0 of 200 runs in 2000 steps); with the
+    # recalibrated simulator of 12:28 (best gait 5.00) lesson 03's settings give 0.87 vs 0.
     result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=[0.5, 0.9], epsilon=0.6)
     assert fraction_best(result, gamma=0.5) == 0.0
     assert fraction_best(result, gamma=0.9) >= 0.85
-
-
-def test_on_the_simulator_lesson_settings_stay_stuck_from_zero_values(sim):
-    # A finding, not a promise: with lesson 03's settings (α = 0.5, ε = 0.2, Q = 0) the
-    # simulator's good strokes are too rare: 0 of 200 runs found the best gait in 2000 steps
-    # (most walk E3 ↔ E4, 0 per step). Optimistic initial values (100) found it in 0.62.
-    result = batch_run(sim, seeds=40, steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2, initial=[0.0, 100.0])
-    assert fraction_best(result, initial=0.0) <= 0.1
-    assert fraction_best(result, initial=100.0) >= fraction_best(result, initial=0.0) + 0.3
 
 
 # --- ε: a robot that never explores gets stuck ---------------------------------------------
@@ -155,7 +149,7 @@ def test_epsilon_zero_gets_stuck_and_exploring_finds_the_best_gait_more_often(ro
 
 
 def test_epsilon_claim_on_the_simulator(sim):
-    # measured at 3000 steps, α = 1: ε = 0 → 0, ε = 0.4 → 0.71, ε = 0.6 → 0.99
+    # measured at 3000 steps, α = 1: ε = 0 → 0, ε = 0.4 → 0.71, ε = 0.6 → 0.99 (commit 32f3da8)
     result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=0.9, epsilon=[0.0, 0.6])
     best = cl.best_gait(sim).reward_per_step
     assert all(g.reward_per_step < best for g in result.select(epsilon=0.0).greedy_gaits())
