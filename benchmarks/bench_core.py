@@ -40,7 +40,8 @@ GAMMA = 0.9
 #: Per learner and world: the settings that learned the best gait fastest in a sweep over
 #: α ∈ {0.5, 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.4, 0.6}, initial Q ∈ {0, 30, 60, 100, 200},
 #: λ ∈ {0.5, 0.8, 0.95} (γ = 0.9 is part of the task), preferring settings where ≥ 90 % of
-#: the runs end with the best gait. ``steps`` is the run length.
+#: the runs end with the best gait. ``steps`` is the run length. (The simulator's settings
+#: were tuned on CrawlerSim as of commit 32f3da8; a recalibrated simulator may favour others.)
 SETTINGS = {
     "recorded robot": {
         "steps": 1000,
@@ -114,7 +115,7 @@ def bare_loop_steps_per_second(world, steps=200_000) -> float:
     return steps / best_of(3, run)[0]
 
 
-def batch_steps_per_second(world, runs=1000, steps=1000) -> float:
+def batch_steps_per_second(world, runs=2000, steps=1000) -> float:
     elapsed, _ = best_of(2, lambda: batch_run(world, "q_learning", seeds=runs, steps=steps,
                                                alpha=0.5, gamma=GAMMA, epsilon=0.1))
     return runs * steps / elapsed
@@ -127,8 +128,8 @@ def loop_rows() -> list[dict]:
     return [
         row("agent loop, steps/s (recorded robot)", agent, bare, agent / bare, "≥ 0.3",
             "Agent + EpsilonGreedy + QLearning + Experiment vs a bare Python loop"),
-        row("batch_run, agent-steps/s (1000 runs)", batch, agent, batch / agent, "≥ 50",
-            "q_learning, 1000 runs × 1000 steps vs the single agent"),
+        row("batch_run, agent-steps/s (2000 runs)", batch, agent, batch / agent, "≥ 50",
+            "q_learning, 2000 runs × 1000 steps vs the single agent"),
     ]
 
 
