@@ -45,14 +45,18 @@ class CrawlerSim(GridEnv):
         down), joint g_x swings the forearm (columns A, B, … from stretched
         forward to folded back). When the arm's tip reaches the ground the body
         tilts up about its rear wheels and the tip grips; moving a joint then
-        drags the body along. Between two positions both servos move linearly in
-        joint angle, and the body's motion is integrated along that path. On
-        grass the tip slips for part of each stroke and pokes into the ground, so
-        the best gait changes when the surface does. Default geometry (cm,
-        degrees; see :class:`CrawlerGeometry`): wheels of radius 2, wheelbase
-        14, shoulder 18 ahead of and 4 above the rear axle, upper arm 10,
-        forearm 8, shoulder from +40° (row 0) to −30° (last row), elbow from
-        −20° (column A) to −100° (last column), 1 encoder tick = 1 mm.
+        drags the body along. The tip grips fully while it pushes the body
+        forward and slides partly while it would pull it back (like an angled
+        claw; on tar it keeps 66 % of that motion), so a move and its reverse do
+        not cancel, as on the real robot. Between two positions both servos move
+        linearly in joint angle, and the body's motion is integrated along that
+        path. On grass the tip slips for part of each stroke and pokes into the
+        ground, so the best gait changes when the surface does. Default
+        geometry (cm, degrees; see :class:`CrawlerGeometry`): wheels of radius
+        2.3, wheelbase 14, shoulder 11.68 ahead of and 7.46 above the rear axle,
+        upper arm 7.13, forearm 5.74, shoulder from +24.26° (row 0) to −46.2°
+        (last row), elbow from −32.35° (column A) to −73.27° (last column),
+        1 encoder tick = 1 mm. The tip touches the ground in the last row only.
 
     Action Space:
         ``Discrete(4)``: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``, one joint by

@@ -45,13 +45,15 @@ class CrawlerGeometry:
         substeps: number of sub-steps integrated per move.
     """
 
-    wheel_radius: float = 2.0
+    # Calibrated by a search for learnability (docs/crawler_model.md); the table is
+    # sensitive to these values at the 0.05 level, so they carry two decimals.
+    wheel_radius: float = 2.3
     wheelbase: float = 14.0
-    shoulder: tuple[float, float] = (18.0, 4.0)
-    upper_arm: float = 10.0
-    forearm: float = 8.0
-    shoulder_range: tuple[float, float] = (40.0, -30.0)
-    elbow_range: tuple[float, float] = (-20.0, -100.0)
+    shoulder: tuple[float, float] = (11.68, 7.46)
+    upper_arm: float = 7.13
+    forearm: float = 5.74
+    shoulder_range: tuple[float, float] = (24.26, -46.2)
+    elbow_range: tuple[float, float] = (-32.35, -73.27)
     tick_length: float = 0.1
     substeps: int = 20
 
@@ -77,15 +79,30 @@ class Surface:
         grip: the fraction of the tip's stroke that moves the body (1 = no slip;
             the rest of the stroke the tip slides over the ground).
         sink: how deep (cm) the tip pokes into the surface before it finds support.
+        back_grip: the fraction of ``grip`` that still holds while the tip would
+            pull the body *backward* (1 = the same grip both ways; less: the tip
+            slides forward over the ground, like an angled foot or a claw).
     """
 
     name: str
     grip: float = 1.0
     sink: float = 0.0
+    back_grip: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("grip", "back_grip"):
+            check_number(name, getattr(self, name), 0.0, 1.0)
+        check_number("sink", self.sink, 0.0, None)
 
 
-TAR = Surface("tar")
-GRASS = Surface("grass", grip=0.6, sink=1.0)
+#: Tar: the rubber tip does not slip while it pushes the body forward, and keeps
+#: 66 % of its motion while it would pull the body back (it is angled like a claw).
+TAR = Surface("tar", back_grip=0.66)
+#: Grass: the tip slides for 40 % of every stroke, pokes 0.5 cm in, and is less
+#: direction-dependent (grass blades give both ways).
+GRASS = Surface("grass", grip=0.6, sink=0.5, back_grip=0.8)
+#: Idealised tar with the same grip both ways (no claw): every move is exactly reversible.
+ISOTROPIC_TAR = Surface("isotropic tar")
 SURFACES = {"tar": TAR, "grass": GRASS}
 
 
@@ -164,7 +181,9 @@ def stroke_displacements(geometry: CrawlerGeometry, path: np.ndarray,
     """How far the body moves forward in each sub-step of a joint path ``(..., n+1, 2)``.
 
     While the tip is planted the ground holds it, so the body moves by
-    ``grip`` times the tip's backward motion relative to the axle. A sub-step
+    ``grip`` times the tip's backward motion relative to the axle; in a
+    sub-step where that would pull the body backward, by ``grip * back_grip``
+    times it (the tip slides for the rest). A sub-step
     in which the tip touches down or lifts off counts only its planted part
     (the crossing is interpolated linearly). Returns shape ``(..., n)`` in cm.
     """
@@ -178,7 +197,7 @@ def stroke_displacements(geometry: CrawlerGeometry, path: np.ndarray,
     moved = np.where(c0 & c1, h0 - h1, 0.0)
     moved = np.where(~c0 & c1, h_cross - h1, moved)  # touch-down part-way
     moved = np.where(c0 & ~c1, h0 - h_cross, moved)  # lift-off part-way
-    return surface.grip * moved
+    return surface.grip * np.where(moved < 0, surface.back_grip * moved, moved)
 
 
 def move_targets(rows: int, cols: int) -> np.ndarray:

@@ -63,8 +63,11 @@ def test_nine_by_thirteen_like_berkeley():
     sim = CrawlerSim(9, 13)
     assert sim.n_states == 117 and table(sim).shape == (9, 13, 4)
     gait = best_gait(sim)
-    assert gait.reward_per_step > 0 and len(gait.cells) >= 4
-    assert np.all(table(sim)[0] == 0)
+    assert gait.reward_per_step > 0
+    assert np.all(table(sim)[0] == 0) and sim.contact.any() and not sim.contact.all()
+    # With 9 × 13 small moves the claw's creep wins: the best gait is a planted
+    # wiggle (docs/crawler_model.md), not a cycle through the air as on 5 × 5.
+    assert all(sim.contact.reshape(-1)[sim.state_index(c)] for c in gait.cells)
 
 
 # --- the model -----------------------------------------------------------------------------
@@ -104,8 +107,8 @@ def rewards_of(sim: CrawlerSim, cell: str, action: int, n: int) -> np.ndarray:
 def test_noise_has_the_configured_std_around_the_table():
     sim = CrawlerSim(noise=2.0, seed=3)
     sim.reset()
-    rewards = rewards_of(sim, "C3", RIGHT, 20_000)
-    expected = table(sim)[3, 2, RIGHT]
+    rewards = rewards_of(sim, "C4", RIGHT, 20_000)
+    expected = table(sim)[4, 2, RIGHT]
     assert rewards.mean() == pytest.approx(expected, abs=0.06)  # 4 standard errors
     assert rewards.std() == pytest.approx(2.0, rel=0.03)
 
@@ -135,9 +138,9 @@ def test_surface_changes_the_table_at_the_given_step():
     grass = CrawlerSim(surface="grass").expected_rewards
     assert not np.array_equal(tar, grass)
     sim.reset()
-    for _ in range(3):
-        sim.step(DOWN)  # to A3, where the tip is planted
-    for i in range(3, 14):  # steps 0-9 on tar, from step 10 on grass
+    for _ in range(4):
+        sim.step(DOWN)  # to A4, where the tip is planted
+    for i in range(4, 14):  # steps 0-9 on tar, from step 10 on grass
         s = sim.state
         a = RIGHT if sim.cell(s)[1] < 2 else LEFT
         _, reward, _, _, info = sim.step(a)
@@ -167,7 +170,7 @@ def test_inverted_encoder_negates_the_rewards_but_not_the_motion():
     plain, inverted = CrawlerSim(), CrawlerSim(invert_encoder=True)
     assert np.array_equal(inverted.expected_rewards, -plain.expected_rewards)
     inverted.reset()
-    inverted.state = inverted.state_index("C3")
+    inverted.state = inverted.state_index("C4")
     _, reward, _, _, info = inverted.step(RIGHT)
     assert reward < 0 and info["displacement_cm"] > 0 and inverted.body_x > 0
     plain.invert_encoder = True  # the DIP switch flipped later
@@ -282,7 +285,7 @@ def test_table_has_the_structure_of_the_recorded_robot():
     sim = CrawlerSim()
     rewards, contact = table(sim), sim.contact
     assert np.all(rewards[0] == 0)  # arm up: the tip is in the air
-    assert not contact[:2].any() and contact[3:].all()  # rows 0-1 in the air, 3-4 on the ground
+    assert not contact[:4].any() and contact[4].all()  # the tip touches down in the last row
     planted = [(r, c) for r in range(5) for c in range(5) if contact[r, c]]
     for r, c in planted:  # strokes forward, reverse moves backward
         valid = sim.valid[sim.state_index((r, c))]
@@ -298,6 +301,14 @@ def test_table_has_the_structure_of_the_recorded_robot():
                 if 0 <= r + dr < 5 and 0 <= c + dc < 5 and in_air[r, c] and in_air[r + dr, c + dc]:
                     assert rewards[r, c, action] == 0  # a move through the air moves nothing
     assert 15 <= np.abs(rewards).max() <= 35  # ticks of the same size as the robot's
+
+
+def test_reverse_moves_cost_less_than_the_strokes_like_the_recorded_robot():
+    # Recorded: A3↓ +19 but A4↑ −8. The tip slides while it pulls the body back.
+    sim = CrawlerSim()
+    rewards = table(sim)
+    assert rewards[3, 0, DOWN] > 0 > rewards[4, 0, UP] > -rewards[3, 0, DOWN]
+    assert 0 < rewards[4, 0, RIGHT] + rewards[4, 1, LEFT] < rewards[4, 0, RIGHT]
 
 
 def test_best_gait_crosses_the_contact_boundary():
@@ -316,6 +327,22 @@ def test_far_sighted_planning_finds_the_best_gait_and_near_sighted_a_worse_one()
     _, q_near = value_iteration(sim, 0.5)
     assert greedy_cycle(q_far, sim).reward_per_step == pytest.approx(best)
     assert greedy_cycle(q_near, sim).reward_per_step < best - 1
+
+
+def test_q_learning_finds_the_best_gait_with_exploration_and_foresight():
+    # The lessons' claims, over 40 seeds (seeded, so exactly reproducible).
+    from crawlerlib.learning.batch import batch_run
+
+    sim = CrawlerSim(noise=1.0)
+
+    def holds(**kwargs):
+        settings = dict(alpha=0.3, gamma=0.9, epsilon=0.1, initial=0.0) | kwargs
+        return batch_run(sim, seeds=40, steps=2000, **settings).holds_best().mean()
+
+    readme, greedy, near_sighted = holds(), holds(epsilon=0.0), holds(gamma=0.5)
+    assert readme >= 0.6
+    assert greedy <= 0.3 and readme >= greedy + 0.3
+    assert near_sighted <= 0.15
 
 
 def test_readme_example_runs():

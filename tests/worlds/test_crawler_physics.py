@@ -7,6 +7,7 @@ import pytest
 
 from crawlerlib.worlds.crawler_physics import (
     GRASS,
+    ISOTROPIC_TAR,
     TAR,
     CrawlerGeometry,
     Surface,
@@ -79,9 +80,9 @@ def test_a_stroke_in_the_air_moves_nothing():
     assert np.all(table[0] == 0.0)
 
 
-def test_a_planted_tip_does_not_slip_on_tar():
+def test_a_planted_tip_does_not_slip_on_tar_while_it_pushes_forward():
     shoulder, elbow = joint_angles(GEOMETRY, 5, 5)
-    path = joint_path(np.array([shoulder[3], elbow[1]]), np.array([shoulder[3], elbow[2]]), 20)
+    path = joint_path(np.array([shoulder[4], elbow[1]]), np.array([shoulder[4], elbow[2]]), 20)
     poses = poses_along(GEOMETRY, path, body_x=5.0)
     assert all(p.contact for p in poses)
     tips = np.array([p.tip for p in poses])
@@ -90,10 +91,34 @@ def test_a_planted_tip_does_not_slip_on_tar():
     assert poses[-1].body_x > poses[0].body_x == 5.0  # pulling the tip back moves the body on
 
 
+def test_a_tip_pulling_the_body_back_slides_and_keeps_back_grip_of_the_motion():
+    shoulder, elbow = joint_angles(GEOMETRY, 5, 5)
+    path = joint_path(np.array([shoulder[4], elbow[2]]), np.array([shoulder[4], elbow[1]]), 20)
+    free, tar = poses_along(GEOMETRY, path, surface=ISOTROPIC_TAR), poses_along(GEOMETRY, path)
+    assert free[-1].body_x < 0  # pushing the tip forward pulls the body back ...
+    assert tar[-1].body_x == pytest.approx(TAR.back_grip * free[-1].body_x)  # ... but it slides
+    tips = np.array([p.tip for p in tar])
+    assert tips[-1, 0] > tips[0, 0]  # the tip slid forward over the tar
+
+
 def test_grip_is_the_fraction_of_the_stroke_that_moves_the_body():
     half = Surface("test", grip=0.5)
     assert displacement_table(GEOMETRY, 5, 5, half) == pytest.approx(
-        0.5 * displacement_table(GEOMETRY, 5, 5, TAR))
+        0.5 * displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR))
+
+
+def test_back_grip_scales_only_the_backward_part_of_every_stroke():
+    free = displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR)
+    claw = displacement_table(GEOMETRY, 5, 5, Surface("test", back_grip=0.25))
+    # Every move here is forward or backward throughout, so the rule acts per move too.
+    assert claw == pytest.approx(np.where(free < 0, 0.25 * free, free))
+
+
+def test_surfaces_are_validated():
+    with pytest.raises(ValueError, match="back_grip must be between 0 and 1, got 1.5"):
+        Surface("test", back_grip=1.5)
+    with pytest.raises(ValueError, match="sink must be at least 0"):
+        Surface("test", sink=-1.0)
 
 
 def test_grass_tip_sinks_in_so_fewer_cells_touch():
@@ -117,16 +142,27 @@ def test_pose_keeps_the_robot_in_one_piece():
         assert p.front_wheel[1] >= GEOMETRY.wheel_radius - 1e-9  # lifted, never sunk
 
 
-def test_reversing_a_move_undoes_it():
-    # Quasi-static and no slip: the reverse path returns the body exactly.
-    table = displacement_table(GEOMETRY, 5, 5)
-    reverse = {UP: DOWN, DOWN: UP, LEFT: RIGHT, RIGHT: LEFT}
-    step = {UP: (-1, 0), DOWN: (1, 0), LEFT: (0, -1), RIGHT: (0, 1)}
-    for r in range(5):
-        for c in range(5):
-            for a, (dr, dc) in step.items():
-                if 0 <= r + dr < 5 and 0 <= c + dc < 5:
-                    assert table[r, c, a] == pytest.approx(-table[r + dr, c + dc, reverse[a]])
+REVERSE = {UP: DOWN, DOWN: UP, LEFT: RIGHT, RIGHT: LEFT}
+STEP = {UP: (-1, 0), DOWN: (1, 0), LEFT: (0, -1), RIGHT: (0, 1)}
+
+
+def wiggles(table):
+    """Net displacement of every move followed by its reverse."""
+    rows, cols = table.shape[:2]
+    return np.array([table[r, c, a] + table[r + dr, c + dc, REVERSE[a]]
+                     for r in range(rows) for c in range(cols) for a, (dr, dc) in STEP.items()
+                     if 0 <= r + dr < rows and 0 <= c + dc < cols])
+
+
+def test_reversing_a_move_undoes_it_with_the_same_grip_both_ways():
+    # Quasi-static and no slip either way: the reverse path returns the body exactly.
+    assert wiggles(displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_with_a_claw_a_planted_wiggle_creeps_forward_and_never_back():
+    # Like the recorded robot (A3↓ +19 but A4↑ only −8): the tip slides on the way back.
+    net = wiggles(displacement_table(GEOMETRY, 5, 5, TAR))
+    assert np.all(net >= -1e-12) and net.max() > 0.5
 
 
 def test_reversing_the_forearm_swing_mirrors_the_table_left_to_right():
@@ -166,5 +202,5 @@ def test_geometry_is_validated(field, value, message):
 
 
 def test_geometry_accepts_lists_and_stays_hashable():
-    g = CrawlerGeometry(shoulder=[18, 4])
-    assert g.shoulder == (18.0, 4.0) and hash(g) == hash(CrawlerGeometry())
+    g = CrawlerGeometry(shoulder=list(GEOMETRY.shoulder))
+    assert g.shoulder == GEOMETRY.shoulder and hash(g) == hash(CrawlerGeometry())
