@@ -201,7 +201,8 @@ class LabServer:
                 if kind == "stream" and content.get("name") == "stdout":
                     out.append(content["text"])
                 elif kind == "error":
-                    raise AssertionError(f"kernel code failed:\n{code}\n" + "\n".join(content["traceback"]))
+                    trace = re.sub(r"\x1b\[[0-9;]*m", "", "\n".join(content["traceback"]))
+                    raise AssertionError(f"kernel code failed:\n{code}\n{trace}")
         finally:
             client.stop_channels()
         return "".join(out)

@@ -180,12 +180,16 @@ class Dashboard:
                                     arg=self.slider("ε").locator(".noUi-handle").element_handle())
 
 
-def _open_lesson(open_notebook, path: str):
-    """Open a lesson, run all its cells; returns the notebook and the seconds to the first drawn frame."""
+def _open_lesson(open_notebook, path: str, frame: str = "svg .wheel"):
+    """Open a lesson and run all its cells.
+
+    Returns the notebook and the seconds from opening to the first drawn frame (the first
+    widget picture matching ``frame``; by default the robot drawing).
+    """
     started = time.perf_counter()
     nb = open_notebook(path)
     nb.run_all()
-    nb.page.locator(".jp-OutputArea-output svg .wheel").first.wait_for(timeout=180_000)
+    nb.page.locator(f".jp-OutputArea-output .jupyter-widgets {frame}").first.wait_for(timeout=180_000)
     first_frame = time.perf_counter() - started
     nb.wait_all_run()
     return nb, first_frame
@@ -220,6 +224,9 @@ def _check_human_trainer(dash: Dashboard) -> None:
 def _check_start_and_epsilon(dash: Dashboard, lesson: str) -> dict:
     """Start animates the robot and the counter; the ε slider acts on the running policy."""
     dash.set_policy("ε-greedy")
+    if dash.button("Learning off").count():  # lesson 00 only drives the robot: learn here too
+        dash.button("Learning off").click()
+        dash.button("Learning on").wait_for()
     dash.nb.drag_slider(dash.slider("steps/s"), 1.0)
     assert dash.slider("steps/s").locator(".widget-readout").inner_text() == "max"
     before, drawing = dash.steps(), dash.drawing()
@@ -298,3 +305,52 @@ def test_lesson_dashboard_in_browser(lesson, open_notebook, virtual_robot):
     _check_human_trainer(dash)
     dash.set_policy("ε-greedy")
     _check_virtual_robot(dash, virtual_robot)
+
+
+def _app(nb, button: str):
+    """The widget app (the output's top box) that has a button with this text."""
+    has = nb.page.locator(f"button.jupyter-button:text-is('{button}')")
+    return nb.page.locator(".jp-OutputArea-output > .widget-vbox", has=has).first
+
+
+def test_reward_editor_in_browser(open_notebook):
+    """Lesson 01's reward editor: a picked cell and a typed reward reach the kernel's world."""
+    nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/01_model_the_rewards.ipynb",
+                                   frame="svg")
+    assert nb.errors() == [] and nb.widget_reprs() == []
+    editor = _app(nb, "resize")
+    editor.scroll_into_view_if_needed()
+    picture = editor.locator(".widget-html", has=nb.page.locator("svg")).first
+    drawn = picture.inner_html()
+    editor.locator("button.jupyter-button[title='select B2']").click()
+    nb.page.wait_for_function("el => el.value === 'B2'",
+                              arg=editor.locator(".widget-dropdown select").first.element_handle())
+    right = editor.locator(".widget-text", has=nb.page.locator("label:text-is('Right')")).locator("input")
+    right.fill("5")
+    right.press("Enter")
+    nb.page.wait_for_function("([el, old]) => el.innerHTML !== old", arg=[picture.element_handle(), drawn])
+    # B2 is column B, row 2; the world's rewards are indexed (row, column, action).
+    assert nb.kernel("print(editor.world.rewards[2, 1, cl.Action.RIGHT])").strip() == "5.0"
+    SCREENSHOTS.mkdir(exist_ok=True)
+    editor.screenshot(path=str(SCREENSHOTS / "reward_editor.png"))
+    print(f"\nlesson 01: first drawn frame {first_frame:.1f} s after opening")
+
+
+def test_value_iteration_stepper_in_browser(open_notebook):
+    """Lesson 02's stepper: the sweep button and the Play ticker (a browser-only timer) sweep."""
+    nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/02_value_iteration.ipynb",
+                                   frame="svg")
+    assert nb.errors() == [] and nb.widget_reprs() == []
+    stepper = _app(nb, "sweep")
+    stepper.scroll_into_view_if_needed()
+    sweeps = int(nb.kernel("print(len(stepper.history))"))
+    stepper.locator("button.jupyter-button:text-is('sweep')").click()
+    stepper.get_by_text(re.compile(rf"^sweep {sweeps + 1}:")).wait_for()
+    play = stepper.locator(".widget-play")
+    play.locator("button:has(i.fa-play)").click()  # the Play widget's timer lives in the browser
+    stepper.get_by_text(re.compile(rf"^sweep {sweeps + 3}:")).wait_for(timeout=20_000)
+    play.locator("button:has(i.fa-pause)").click()
+    assert int(nb.kernel("print(len(stepper.history))")) >= sweeps + 3
+    SCREENSHOTS.mkdir(exist_ok=True)
+    stepper.screenshot(path=str(SCREENSHOTS / "value_iteration_stepper.png"))
+    print(f"\nlesson 02: first drawn frame {first_frame:.1f} s after opening")
