@@ -379,6 +379,29 @@ def page(chromium, lab_server, request):
     lab_server.shutdown_kernels()  # the next lesson gets the (two, shared) cores
 
 
+NOTES = pytest.StashKey[list]()
+
+
+@pytest.fixture
+def note(request):
+    """note("...") prints a measurement and repeats it in the run's summary (shown even when
+    pytest captures the output of passing tests)."""
+    notes = request.config.stash.setdefault(NOTES, [])
+
+    def _note(line: str) -> None:
+        print(line)
+        notes.append(line)
+    return _note
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    notes = config.stash.get(NOTES, [])
+    if notes:
+        terminalreporter.section("the lessons in the browser: timings")
+        for line in notes:
+            terminalreporter.line(line)
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield

@@ -51,7 +51,7 @@ def _tick(label) -> int:
     return int(re.search(r"\d+", label.inner_text()).group())
 
 
-def test_widgets_work_in_jupyterlab(lab_server, open_notebook):
+def test_widgets_work_in_jupyterlab(lab_server, open_notebook, note):
     """The front end itself: widgets draw, a kernel thread's updates arrive, a drag reaches the kernel.
 
     A failure here (and not in a lesson) points at the installation, not at a lesson.
@@ -77,8 +77,8 @@ def test_widgets_work_in_jupyterlab(lab_server, open_notebook):
     assert nb.kernel("print(slider.value)").strip() == "8"
 
     updates = nb.count_changes(".widget-vbox .widget-label:not(label)", 2.0)
-    print(f"\nsmoke: a kernel thread's label updates reached the page at {updates / 2.0:.0f} per s "
-          f"(sent at 25 per s); notebook opened in {nb.open_seconds:.1f} s")
+    note(f"smoke test: a kernel thread's label updates reached the page at {updates / 2.0:.0f} per s "
+         f"(sent at 25 per s); the notebook opened in {nb.open_seconds:.1f} s")
     assert updates >= 10, "a background thread's widget updates do not reach the page"
     nb.kernel("stop.set()")
 
@@ -221,7 +221,7 @@ def _check_human_trainer(dash: Dashboard) -> None:
     assert dash.steps() == before + 1, "one click, one step"
 
 
-def _check_start_and_epsilon(dash: Dashboard, lesson: str) -> dict:
+def _check_start_and_epsilon(dash: Dashboard, lesson: str, note) -> None:
     """Start animates the robot and the counter; the ε slider acts on the running policy."""
     dash.set_policy("ε-greedy")
     if dash.button("Learning off").count():  # lesson 00 only drives the robot: learn here too
@@ -241,8 +241,10 @@ def _check_start_and_epsilon(dash: Dashboard, lesson: str) -> dict:
     frames = dash.nb.count_changes("[data-test-robot]", 3.0)
     elapsed, s1 = time.perf_counter() - t0, dash.steps()
     fps, rate = frames / 3.0, (s1 - s0) / elapsed
-    print(f"\nlesson {lesson}: {fps:.1f} frames/s in the browser while learning at {rate:.0f} steps/s "
-          f"(the dashboard says: {dash.counter.inner_text()!r})")
+    goal = "goal met" if fps >= 10 and rate >= 1000 else "GOAL NOT MET"
+    note(f"lesson {lesson}: the dashboard drew {fps:.1f} frames/s in the browser while learning at "
+         f"{rate:.0f} steps/s ({goal}: ≥ 10 fps at ≥ 1000 steps/s); its counter: "
+         f"{dash.counter.inner_text()!r}")
 
     # ε during the run.
     slider = dash.slider("ε")
@@ -261,7 +263,6 @@ def _check_start_and_epsilon(dash: Dashboard, lesson: str) -> dict:
     now = dash.steps()
     dash.wait_steps(now + 50)
     page.get_by_text(f"ε now {shown:.3f}").first.wait_for()  # the counter shows the new ε
-    return {"fps": fps, "steps_per_s": rate}
 
 
 def _check_virtual_robot(dash: Dashboard, robot: VirtualRobotProcess) -> None:
@@ -288,17 +289,17 @@ def _check_virtual_robot(dash: Dashboard, robot: VirtualRobotProcess) -> None:
 
 
 @pytest.mark.parametrize("lesson", sorted(LESSONS))
-def test_lesson_dashboard_in_browser(lesson, open_notebook, virtual_robot):
+def test_lesson_dashboard_in_browser(lesson, open_notebook, virtual_robot, note):
     """Run a lesson in JupyterLab and use its dashboard the way a student does."""
     nb, first_frame = _open_lesson(open_notebook, LESSONS[lesson])
     assert nb.errors() == [], f"lesson {lesson} raised in the browser"
     assert nb.widget_reprs() == [], "widgets are shown as text: is jupyterlab_widgets installed?"
     assert nb.page.locator(".jp-OutputArea-output .jupyter-widgets").count() > 20
-    print(f"\nlesson {lesson}: first drawn frame {first_frame:.1f} s after opening "
-          f"(open {nb.open_seconds:.1f} s, then Run All Cells)")
+    note(f"lesson {lesson}: the first robot frame was drawn {first_frame:.1f} s after opening the lesson "
+         f"(opening with its kernel {nb.open_seconds:.1f} s, then Run All Cells)")
     dash = Dashboard(nb)
     dash.root.scroll_into_view_if_needed()
-    _check_start_and_epsilon(dash, lesson)
+    _check_start_and_epsilon(dash, lesson, note)
     if lesson == "03":
         SCREENSHOTS.mkdir(exist_ok=True)
         dash.root.screenshot(path=str(SCREENSHOTS / "dashboard.png"))
@@ -313,7 +314,7 @@ def _app(nb, button: str):
     return nb.page.locator(".jp-OutputArea-output > .widget-vbox", has=has).first
 
 
-def test_reward_editor_in_browser(open_notebook):
+def test_reward_editor_in_browser(open_notebook, note):
     """Lesson 01's reward editor: a picked cell and a typed reward reach the kernel's world."""
     nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/01_model_the_rewards.ipynb",
                                    frame="svg")
@@ -333,10 +334,10 @@ def test_reward_editor_in_browser(open_notebook):
     assert nb.kernel("print(editor.world.rewards[2, 1, cl.Action.RIGHT])").strip() == "5.0"
     SCREENSHOTS.mkdir(exist_ok=True)
     editor.screenshot(path=str(SCREENSHOTS / "reward_editor.png"))
-    print(f"\nlesson 01: first drawn frame {first_frame:.1f} s after opening")
+    note(f"lesson 01: the first picture was drawn {first_frame:.1f} s after opening the lesson")
 
 
-def test_value_iteration_stepper_in_browser(open_notebook):
+def test_value_iteration_stepper_in_browser(open_notebook, note):
     """Lesson 02's stepper: the sweep button and the Play ticker (a browser-only timer) sweep."""
     nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/02_value_iteration.ipynb",
                                    frame="svg")
@@ -353,4 +354,4 @@ def test_value_iteration_stepper_in_browser(open_notebook):
     assert int(nb.kernel("print(len(stepper.history))")) >= sweeps + 3
     SCREENSHOTS.mkdir(exist_ok=True)
     stepper.screenshot(path=str(SCREENSHOTS / "value_iteration_stepper.png"))
-    print(f"\nlesson 02: first drawn frame {first_frame:.1f} s after opening")
+    note(f"lesson 02: the first picture was drawn {first_frame:.1f} s after opening the lesson")
