@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 
-@dataclass
+@dataclass(slots=True)  # slots: quicker to make and to read, and one is made every step
 class Transition:
     """One step of experience: in ``state`` the agent did ``action`` and got ``reward``.
 
@@ -86,7 +86,7 @@ class Agent:
         next_state, reward, terminated, truncated, info = env.step(action)
         next_mask = info.get("action_mask")
         next_action, committed = None, False
-        if not terminated and any(getattr(o, "needs_next_action", False) for o in self.observers):
+        if not terminated and self._needs_next_action():
             next_action, committed = self.policy.plan_next(next_state, next_mask)
         transition = Transition(self.state, action, reward, next_state, terminated, truncated,
                                 next_action, next_mask, info)
@@ -95,6 +95,13 @@ class Agent:
         self.state, self.mask = next_state, next_mask
         self._next_action = next_action if committed else None
         return transition, td_error
+
+    def _needs_next_action(self) -> bool:
+        """True if an observer is on-policy (a plain loop: quicker than ``any()`` over a generator)."""
+        for observer in self.observers:
+            if getattr(observer, "needs_next_action", False):
+                return True
+        return False
 
     def forget_next_action(self) -> None:
         """Choose the next action afresh (after the policy or the learners changed)."""

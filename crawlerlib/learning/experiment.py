@@ -87,7 +87,7 @@ class History:
         return count
 
 
-@dataclass
+@dataclass(slots=True)
 class StepRecord:
     """What one ``Experiment.step()`` did, passed to step observers."""
 
@@ -241,7 +241,8 @@ class Experiment:
         bar = _progress_bar(budget) if self.progress else None
         try:
             for _ in range(budget):
-                self._running.wait()
+                if not self._running.is_set():  # is_set() is much quicker than wait() when running
+                    self._running.wait()
                 if self._stop.is_set() or self.step() is None:
                     break
                 if bar is not None:

@@ -34,11 +34,12 @@ class TDLearner:
 
     def td_error(self, t: Transition) -> float:
         """δ = target − Q(s, a)."""
-        return self.target(t) - self.Q[t.state, t.action]
+        # .item() gives a Python float: quicker arithmetic than a numpy scalar.
+        return self.target(t) - self.Q.values.item(t.state, t.action)
 
     def observe(self, t: Transition) -> float:
         delta = self.td_error(t)
-        self.Q[t.state, t.action] += self.alpha * delta
+        self.Q.values[t.state, t.action] += self.alpha * delta
         return float(delta)
 
     def __repr__(self) -> str:

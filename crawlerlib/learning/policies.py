@@ -38,15 +38,36 @@ def _possible(mask, n: int) -> np.ndarray:
 
 
 def best_actions(values: np.ndarray, mask=None) -> np.ndarray:
-    """Indices of the possible actions whose value is the highest (all of them on ties).
+    """Indices of the possible actions whose value is the highest (all of them on ties)."""
+    return np.array(_best(_as_list(values), mask))
 
-    Plain Python on the four numbers: for so few, that is several times faster than
-    numpy calls, and this runs at every step.
-    """
-    possible = _possible(mask, len(values)).tolist()
-    row = np.asarray(values, dtype=float).tolist()
-    top = max(v for v, ok in zip(row, possible) if ok)
-    return np.array([a for a, (v, ok) in enumerate(zip(row, possible)) if ok and v == top])
+
+# The helpers below work on plain Python lists: for four numbers that is several times
+# faster than numpy calls, and a policy runs them at every step.
+
+
+def _as_list(values) -> list:
+    """Action values as a list of Python numbers."""
+    if type(values) is np.ndarray:
+        return values.tolist()
+    return np.asarray(values, dtype=float).tolist()
+
+
+def _possible_list(mask, n: int) -> list[int]:
+    """The possible actions' indices; all ``n`` when there is no mask."""
+    if mask is None:
+        return list(range(n))
+    possible = [a for a, ok in enumerate(np.asarray(mask).tolist()) if ok]
+    if not possible:
+        raise ValueError("no action is possible in this state (the action mask is all zero)")
+    return possible
+
+
+def _best(row: list, mask) -> list[int]:
+    """The possible actions with the highest value in ``row``."""
+    possible = _possible_list(mask, len(row))
+    top = max([row[a] for a in possible])
+    return [a for a in possible if row[a] == top]
 
 
 class Policy:
@@ -84,8 +105,8 @@ class Policy:
     def _action_values(self, state) -> np.ndarray:
         return np.asarray(self.values.action_values(state), dtype=float)
 
-    def _pick(self, actions: np.ndarray) -> int:
-        """One of ``actions`` uniformly at random (no random draw when there is only one)."""
+    def _pick(self, actions) -> int:
+        """One of ``actions`` (a list or array) uniformly at random (no draw when there is only one)."""
         if len(actions) == 1:
             return int(actions[0])
         return int(actions[self.rng.integers(len(actions))])
@@ -101,7 +122,7 @@ class Greedy(Policy):
         return p / p.sum()
 
     def select(self, state, mask=None) -> int:
-        return self._pick(best_actions(self._action_values(state), mask))
+        return self._pick(_best(_as_list(self.values.action_values(state)), mask))
 
 
 class RandomPolicy(Policy):
@@ -176,12 +197,14 @@ class EpsilonGreedy(Policy):
         return p
 
     def select(self, state, mask=None) -> int:
-        values = self._action_values(state)
+        row = _as_list(self.values.action_values(state))
         if self.rng.random() < self.epsilon:
-            return self._pick(np.flatnonzero(_possible(mask, len(values))))
-        return self._pick(best_actions(values, mask))
+            return self._pick(_possible_list(mask, len(row)))
+        return self._pick(_best(row, mask))
 
     def after_step(self) -> None:
+        if self.decay == "constant":
+            return
         if self.epsilon <= self.min_epsilon:
             return  # never decay below min_epsilon, and never raise ε up to it
         if self.decay == "exponential":

@@ -13,6 +13,7 @@ import io
 import json
 import os
 import zipfile
+from itertools import compress
 from pathlib import Path
 
 import numpy as np
@@ -60,8 +61,9 @@ class QTable:
 
     def max_value(self, state: int) -> float:
         """``max_a Q(state, a)`` over the possible actions (0 if none are possible)."""
-        possible = self.valid[state]
-        return float(self.values[state][possible].max()) if possible.any() else 0.0
+        # Plain Python on the four numbers: several times faster than numpy calls, and
+        # Q-learning asks this at every step.
+        return max(compress(self.values[state].tolist(), self.valid[state].tolist()), default=0.0)
 
     def masked(self) -> np.ndarray:
         """A copy with ``-inf`` for impossible actions."""

@@ -97,6 +97,9 @@ class GridEnv(gym.Env):
         target = np.where(self.valid, to_row * self.cols + to_col, np.arange(self.n_states)[:, None])
         self.successor = target.astype(np.int64)
         self._masks = self.valid.astype(np.int8)
+        self._masks.flags.writeable = False
+        # One row object per state, made once: step() copies a row instead of slicing anew.
+        self._mask_rows = list(self._masks)
         self._labels = [cell_label(*divmod(s, self.cols)) for s in range(self.n_states)]
 
     def valid_actions(self, state: int | None = None) -> list[Action]:
@@ -107,7 +110,7 @@ class GridEnv(gym.Env):
     def action_mask(self, state: int | None = None) -> np.ndarray:
         """1 for each possible action, 0 otherwise (int8, Gymnasium's convention)."""
         s = self.state if state is None else self.state_index(state)
-        return self._masks[s].copy()
+        return self._mask_rows[s].copy()
 
     # --- Gymnasium API --------------------------------------------------------------------
 
@@ -122,16 +125,18 @@ class GridEnv(gym.Env):
 
     def step(self, action):
         """Move one joint; returns ``(obs, reward, terminated, truncated, info)``."""
-        a = check_action(action)
+        # A plain int 0-3 (what agents pass) needs no further checking; this runs every step.
+        a = action if type(action) is int and 0 <= action < N_ACTIONS else check_action(action)
         s = self.state
-        if self.valid[s, a]:
+        possible = self.valid.item(s, a)
+        if possible:
             next_state, reward, terminated, extra = self._move(s, a)
         else:
             next_state, reward, terminated, extra = s, 0.0, False, {}
         self.state = int(next_state)
         self.steps += 1
         truncated = self.max_steps is not None and self.steps >= self.max_steps and not terminated
-        info = self._info(invalid=not self.valid[s, a])
+        info = self._info(invalid=not possible)
         info.update(extra)
         if self.render_mode == "ansi":
             self.render()
@@ -139,8 +144,8 @@ class GridEnv(gym.Env):
 
     def _info(self, invalid: bool) -> dict[str, Any]:
         return {
-            "action_mask": self._masks[self.state].copy(),
-            "invalid_action": bool(invalid),
+            "action_mask": self._mask_rows[self.state].copy(),  # a copy: the caller may write to it
+            "invalid_action": invalid,
             "label": self._labels[self.state],
         }
 

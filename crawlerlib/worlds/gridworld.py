@@ -166,9 +166,11 @@ class GridWorld(GridEnv):
         done = action
         if self.slip and self.np_random.random() < self.slip:
             done = int(self.np_random.choice(np.flatnonzero(self.valid[state])))
-        next_state = int(self.successor[state, done])
-        reward = float(self.rewards.reshape(self.n_states, N_ACTIONS)[state, done])
-        terminated = bool(self.terminal.reshape(self.n_states)[next_state])
+        # item() with a flat index reads the (rows, cols, ...) arrays as they are now, edits
+        # included, and returns a Python number: no reshape and no numpy scalar per step.
+        next_state = self.successor.item(state, done)
+        reward = self.rewards.item(state * N_ACTIONS + done)
+        terminated = self.terminal.item(next_state)
         return next_state, reward, terminated, {"executed_action": done}
 
     def sample_batch(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator):
