@@ -236,8 +236,9 @@ class LabServer:
 
 # --- driving a notebook the way a student does ------------------------------------------------
 #: A widget shown as its Python repr instead of a widget: the front-end package is missing.
-WIDGET_REPR = (r"\b(Int|Float)(Range|Log)?(Slider|Text|Progress)\(|\b(HBox|VBox|Box|GridBox|Tab|Button|Dropdown|"
-               r"ToggleButtons|Label|HTML|Output|Play|Checkbox|RadioButtons)\((value|children|layout|description)"
+WIDGET_REPR = (r"\b(Int|Float)(Range|Log)?(Slider|Text|Progress)\("
+               r"|\b(HBox|VBox|Box|GridBox|Tab|Button|Dropdown|ToggleButtons|Label|HTML|Output|Play|Checkbox"
+               r"|RadioButtons)\((value|children|layout|description)"
                r"|\b(LearningDashboard|RewardEditor|ValueIterationStepper)\(")  # crawlerlib's apps
 
 

@@ -198,6 +198,8 @@ def _open_lesson(open_notebook, path: str, frame: str = "svg .wheel"):
 def _check_human_trainer(dash: Dashboard) -> None:
     """A move button moves the robot exactly one cell (and one step)."""
     dash.button("Pause").click()
+    # The status line says so once the runner has stopped (the click is a message to the kernel).
+    dash.root.get_by_text(re.compile(r"paused after step \d+")).wait_for()
     if dash.kernel("dashboard.experiment.step_in_episode") == "0":
         # At an episode's end the next move starts a new episode in the start cell, not in
         # the cell drawn: take one step first, so the robot is where the picture shows it.
