@@ -184,7 +184,7 @@ def test_robot_is_drawn_from_the_simulator_pose_and_animates_a_move():
     env.reset()
     still = parse(svg.robot(env.pose()))
     assert still.find(".//s:animate", NS) is None
-    for action in (cl.Action.DOWN, cl.Action.DOWN, cl.Action.DOWN, cl.Action.RIGHT):
+    for action in (cl.Action.DOWN,) * 4 + (cl.Action.RIGHT,):  # down to the ground, then a stroke
         env.step(action)
     moving = svg.robot(env.last_poses, duration=0.3)
     root = parse(moving)
