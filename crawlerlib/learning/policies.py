@@ -15,6 +15,7 @@ linear function approximators of lesson 07.
 from __future__ import annotations
 
 from collections import deque
+from itertools import compress
 
 import numpy as np
 
@@ -53,21 +54,28 @@ def _as_list(values) -> list:
     return np.asarray(values, dtype=float).tolist()
 
 
-def _possible_list(mask, n: int) -> list[int]:
-    """The possible actions' indices; all ``n`` when there is no mask."""
+def _mask_list(mask, n: int) -> list:
+    """The mask as a list of flags (true: possible); all ``n`` possible when there is no mask."""
     if mask is None:
-        return list(range(n))
-    possible = [a for a, ok in enumerate(np.asarray(mask).tolist()) if ok]
-    if not possible:
+        return [True] * n
+    ok = np.asarray(mask).tolist()
+    if not any(ok):
         raise ValueError("no action is possible in this state (the action mask is all zero)")
-    return possible
+    return ok
+
+
+def _possible_list(mask, n: int) -> list[int]:
+    """The possible actions' indices."""
+    return list(compress(range(n), _mask_list(mask, n)))
 
 
 def _best(row: list, mask) -> list[int]:
     """The possible actions with the highest value in ``row``."""
-    possible = _possible_list(mask, len(row))
-    top = max([row[a] for a in possible])
-    return [a for a in possible if row[a] == top]
+    ok = _mask_list(mask, len(row))
+    top = max(compress(row, ok))
+    if row.count(top) == 1:  # the usual case: a single best value, so no tie to look for
+        return [row.index(top)]
+    return [a for a, v in enumerate(row) if v == top and ok[a]]
 
 
 class Policy:

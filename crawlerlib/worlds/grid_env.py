@@ -136,17 +136,17 @@ class GridEnv(gym.Env):
         self.state = int(next_state)
         self.steps += 1
         truncated = self.max_steps is not None and self.steps >= self.max_steps and not terminated
-        info = self._info(invalid=not possible)
-        info.update(extra)
+        info = self._info(invalid=not possible, extra=extra)
         if self.render_mode == "ansi":
             self.render()
         return self.state, float(reward), bool(terminated), bool(truncated), info
 
-    def _info(self, invalid: bool) -> dict[str, Any]:
+    def _info(self, invalid: bool, extra: dict | None = None) -> dict[str, Any]:
         return {
             "action_mask": self._mask_rows[self.state].copy(),  # a copy: the caller may write to it
             "invalid_action": invalid,
             "label": self._labels[self.state],
+            **(extra or {}),
         }
 
     def render(self) -> str | None:
