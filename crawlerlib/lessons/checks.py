@@ -233,7 +233,7 @@ def _as_action(a) -> int:
 # --- lesson 01: a model of the rewards -----------------------------------------------------
 
 
-def check_reward_model(model, measured, *, show: int = 5) -> Verdict:
+def check_reward_model(model, measured, *, show: int = 5, tolerance: float = 2.0) -> Verdict:
     """Compare a student's reward model with the measured table.
 
     A model is good enough when the best gait it predicts really moves the
@@ -245,6 +245,8 @@ def check_reward_model(model, measured, *, show: int = 5) -> Verdict:
         model: the student's GridWorld.
         measured: the measured table (a GridWorld, or a CrawlerSim's noise-free table).
         show: how many disagreeing moves to list.
+        tolerance: rewards within this many ticks of 0 count as "nothing" when the
+            signs are compared (sensor noise makes the zeros of a measured table ±1).
     """
     from crawlerlib.learning.evaluation import best_gait
     from crawlerlib.lessons.text import cycle_reward
@@ -263,12 +265,16 @@ def check_reward_model(model, measured, *, show: int = 5) -> Verdict:
         if not np.any(mine[valid]):
             raise _Outcome([f"{TODO} {name}: not done yet — every reward of your model is 0. "
                             "Set the rewards of the moves that push the robot (set_reward)."])
-        agree = np.sign(mine) == np.sign(truth)
+        def sign(x):
+            return np.where(np.abs(x) <= tolerance, 0, np.sign(x))
+
+        agree = sign(mine) == sign(truth)
         share = agree[valid].mean()
         planned = best_gait(grid)
         walked = cycle_reward(real, planned.cells)
         best = best_gait(real)
-        lines = [f"right sign (forward / backward / nothing) on {share:.0%} of the possible moves.",
+        lines = [f"right sign (forward / backward / nothing) on {share:.0%} of the possible moves "
+                 f"(within ±{tolerance:g} ticks counts as nothing).",
                  f"your model's best gait: {planned}",
                  f"  walked on the robot's table it earns {walked:.2f} per step "
                  f"(the best gait there: {best.reward_per_step:.2f}).",

@@ -79,14 +79,15 @@ for cell in ("A0", "C2", "E4"):
 # never ends: it is a *continuing* task), whether it was cut off, and some extra `info`.
 
 # %%
-for action in (cl.Action.DOWN, cl.Action.DOWN, cl.Action.DOWN, cl.Action.RIGHT):
+for action in (cl.Action.DOWN, cl.Action.DOWN, cl.Action.DOWN, cl.Action.DOWN, cl.Action.RIGHT):
     state, reward, terminated, truncated, info = sim.step(action)
     print(f"{action.name:<5} → {sim.label(state)}   reward {reward:>4g}   "
           f"tip on the ground: {bool(sim.contact[sim.cell(state)])}")
 
 # %% [markdown]
-# With the arm in the air nothing happens (reward 0). Once the tip touches the ground,
-# moving the forearm drags the body along.
+# With the arm in the air nothing happens (reward 0). Pressing the tip onto the ground
+# pushes the body forward, and once the tip is on the ground, folding the forearm back
+# drags the body along.
 
 # %%
 cl.lessons.robot_picture(sim)
@@ -100,8 +101,8 @@ cl.lessons.robot_picture(sim)
 # strokes.
 
 # %%
-moves = ["DOWN", "DOWN", "DOWN", "RIGHT", "UP", "LEFT", "DOWN", "RIGHT", "UP", "LEFT",
-         "DOWN", "RIGHT"]
+moves = ["DOWN", "DOWN", "DOWN", "DOWN", "RIGHT", "UP", "LEFT", "DOWN", "RIGHT", "UP",
+         "LEFT", "DOWN"]
 trainer = cl.HumanTrainer()
 for move in moves:
     trainer.push(move)
@@ -112,10 +113,11 @@ for s, a, r in zip(history.state, history.action, history.reward):
 print("total:", sum(history.reward), "ticks in", len(history), "moves")
 
 # %% [markdown]
-# After the three moves down, the same four moves repeat: A2 → A3 → B3 → B2 → A2. The
-# stroke A3 → B3 earns 17; lifting the arm from B3 costs 9 (the body rolls back a bit);
-# moving the forearm back through the air (B2 → A2) costs nothing. Per cycle:
-# 1 + 17 − 9 + 0 = 9 ticks in 4 moves, **2.25 ticks per step**.
+# After the four moves down, the same four moves repeat: A4 → B4 → B3 → A3 → A4. The
+# stroke on the ground A4 → B4 earns 10; lifting the arm off the ground (B4 → B3) lets the
+# body roll back 11; moving the forearm forward through the air (B3 → A3) costs nothing;
+# pressing the tip down again (A3 → A4) pushes the body 14 forward. Per cycle:
+# 10 − 11 + 0 + 14 = 13 ticks in 4 moves, **3.25 ticks per step**.
 #
 # In the dashboard you can do the same with buttons (or the keys W A S D) — it draws the
 # robot as it moves and fills in the rewards it sees. Choose the *Human trainer* tab and
@@ -141,18 +143,19 @@ dashboard
 # ### Exercise 2 — find a forward gait
 #
 # Choose a start cell and a list of moves that comes back to it and earns **more than
-# 2.25 ticks per step** — better than the cycle above. Try things out with the dashboard
-# or `sim.step(...)` first. Hint: the tip only touches the ground in the lower rows; on the
-# right side of the grid (columns D and E) it already touches in row 2.
+# 3.25 ticks per step** — better than the cycle above. Try things out with the dashboard
+# or `sim.step(...)` first. Hint: the tip only touches the ground in the bottom row, and
+# the rewards differ from column to column (`cl.lessons.reward_table(sim)` shows them
+# all — or wait for lesson 01).
 
 # %% tags=["exercise"]
 ### BEGIN SOLUTION: my_start, my_gait = "A0", ...
-my_start = "D1"
+my_start = "C3"
 my_gait = [cl.Action.DOWN, cl.Action.RIGHT, cl.Action.UP, cl.Action.LEFT]
 ### END SOLUTION
 
 # %%
-cl.lessons.check_gait(my_gait, sim, start=my_start, better_than=2.25)
+cl.lessons.check_gait(my_gait, sim, start=my_start, better_than=3.25)
 
 # %% [markdown]
 # Here is the best gait of the simulated robot, found by a planning algorithm you will

@@ -39,13 +39,14 @@ for row in range(sim.rows):
 # Think about one stroke. The tip is planted on the ground; the forearm folds back
 # (RIGHT, towards column E). The tip cannot slide, so the **body** is pulled forward over
 # it — like pulling yourself along a table edge with your fingers. Folding it the other
-# way (LEFT) pushes the body back. Moving the upper arm DOWN while the tip is on the
-# ground also moves the body; moving the arm *through the air* earns nothing.
+# way (LEFT) pushes the body back. Pressing the upper arm DOWN onto the ground pushes the
+# body forward, and lifting it off (UP) lets it roll back; moving the arm *through the
+# air* earns nothing.
 #
 # ### Exercise 1 — your reward model
 #
 # Build your model of the robot's rewards: a 5 × 5 `GridWorld` whose reward for each
-# (cell, move) is your guess, in ticks (a good stroke is worth about 20). You don't need
+# (cell, move) is your guess, in ticks (a good stroke is worth 10–20). You don't need
 # exact numbers — the *signs* and rough sizes matter. Set rewards with
 # `my_model.set_reward("B3", "RIGHT", 20)`, or click a cell in the editor below and type
 # the four numbers (Up / Left / Right / Down). Both change the same `my_model`.
@@ -75,10 +76,11 @@ cl.lessons.check_reward_model(my_model, sim)
 # moves the check lists, change your model and run the check again.
 #
 # %% [markdown] tags=["solution"]
-# *For the teacher:* this reference model has the sign of almost every move right, yet its
-# best gait earns only about half of the real best. The one move it gets wrong, C2 RIGHT
-# (the tip touches down *during* the move), is exactly the move the best gait needs — a
-# good discussion point: which errors in a model matter?
+# *For the teacher:* this reference model has the sign of every move right, yet the gait
+# it plans is not the best one: it overrates the stroke on the ground (20 instead of 10)
+# and underrates pressing the tip down (5 instead of 14–19), so it plans a long walk
+# along the ground instead of the short press-and-pull cycle. A good discussion point:
+# signs are not enough — the relative sizes decide the gait.
 
 # %% [markdown]
 # Here is your model in the editor; click cells to change it. (The editor comes alive
@@ -106,10 +108,13 @@ for s in range(noisy.n_states):
 print(cl.lessons.reward_table(measured))
 
 # %% [markdown]
-# Compare with your model: the big positive numbers are the strokes with the tip on the
-# ground (RIGHT and DOWN in the lower rows), the big negative ones push the body back,
-# and the upper rows are all zero — the arm is in the air. Is your model's best gait good
-# on the *measured* table too?
+# Compare with your model: the big positive numbers are pressing the tip down (DOWN from
+# row 3) and the strokes on the ground (RIGHT in row 4); the negative ones are lifting the
+# arm off the ground (UP in row 4) and stretching it along the ground (LEFT in row 4) —
+# smaller than the forward stroke, because the tip slides a little when it pushes.
+# Everything above is about zero: the arm is in the air, and the small numbers (±1, ±2,
+# even a −3) are sensor noise — one reading per move is not much.
+# Is your model's best gait good on the *measured* table too?
 
 # %%
 cl.lessons.check_reward_model(my_model, measured)
@@ -184,6 +189,12 @@ print("simulator's best gait:", sim_best)
 print(f"the same cells walked on the real robot: {cl.lessons.cycle_reward(real, sim_best.cells):.2f}"
       " per step (nan: not a cycle of possible moves there)")
 print(f"the real robot's best gait:             {real_best.reward_per_step:.2f} per step")
+
+# %% [markdown]
+# It walks **backwards** on the real robot. The simulator's gait presses down in column D
+# and lifts the arm in column E; on the real robot lifting from E4 costs 30 ticks and
+# stretching in E3 another 18. A gait planned on a model is only as good as the model —
+# lesson 05 meets this *reality gap* again, on the robot.
 
 # %% [markdown]
 # ## What you have seen

@@ -65,7 +65,7 @@ cl.lessons.check_td_update(q_update)
 # Algorithm 2: a Q-table, an ε-greedy policy (mostly the best move so far, a random one
 # with probability ε — lesson 04 is about that), an agent that acts, and the learner
 # watching every step. The paper's robot learned in one episode of 300 steps; on the
-# recorded table we give it 2000 (about a minute on the real robot's servos).
+# recorded table we give it 2000 (a little over three minutes of the real robot's servos).
 
 # %% tags=["nbval-ignore-output"]
 Q = cl.QTable(world)
@@ -135,33 +135,38 @@ print(cl.lessons.sweep_table(runs, by="gamma", show_gait=True))
 # ## 5. α on the noisy simulator
 #
 # The recorded table gives the same reward for a move every time. A real encoder does
-# not: the simulator adds sensor noise (here 3 ticks). Each update then follows a noisy
-# target, and α says how much one noisy reward moves the estimate.
-#
-# Learning a gait from scratch on the simulator takes much longer than on the recorded
-# table (its good strokes are rare; more on that in lesson 04). To see what α alone does,
-# every run here *starts* from the Q-values value iteration planned for the simulator —
-# it walks the best gait from the first step — and keeps learning with noisy rewards.
-# Does it keep the best gait?
+# not: the simulator adds sensor noise (here 5 ticks, as big as some of the rewards).
+# Each update then follows a noisy target, and α says how much one noisy reward moves
+# the estimate. Four values of α, 100 seeds each, learning from scratch:
 
 # %%
-noisy = cl.CrawlerSim(noise=3.0)
-V, planned = cl.value_iteration(noisy, gamma=0.9)
-runs = cl.batch_run(noisy, "q_learning", seeds=50, steps=1000, alpha=[0.05, 0.2, 0.5, 0.9],
-                    gamma=0.9, epsilon=0.1, Q0=planned, track_gait=True)
+noisy = cl.CrawlerSim(noise=5.0)
+runs = cl.batch_run(noisy, "q_learning", seeds=100, steps=2000, alpha=[0.05, 0.2, 0.5, 0.9],
+                    gamma=0.9, epsilon=0.2, track_gait=True)
 print("the simulator's best gait:", cl.best_gait(noisy))
 print(cl.lessons.sweep_table(runs, by="alpha"))
 
 # %% [markdown]
-# The last column is the share of all steps at which the greedy policy still walked the
-# best gait. With a small α noise averages out; with a large α every unlucky reading
-# shakes the Q-values, and the robot keeps jumping to worse gaits — it earns less.
-# But a small α also learns slowly. That is the trade-off students in the paper's lab
-# find by moving the α slider.
+# The last column is the share of all steps at which the greedy policy walked the best
+# gait. Too small an α learns too slowly: after 2000 steps most runs have still not found
+# the best gait. Too large an α follows every unlucky reading, and the greedy gait keeps
+# jumping to worse ones. In between works best — the trade-off students in the paper's
+# lab find by moving the α slider.
 
 # %%
-ax = cl.plots.parameter_sweep(runs, "alpha", metric="reward", last=1000, log=True,
+ax = cl.plots.parameter_sweep(runs, "alpha", metric="gait", log=True,
                               best=cl.best_gait(noisy).reward_per_step)
+
+# %% [markdown]
+# To see the effect of noise alone, start every run from the values value iteration
+# planned for the simulator — it walks the best gait from the first step — and let it
+# keep learning with noisy rewards (3 ticks). Does it keep the best gait?
+
+# %%
+planned = cl.value_iteration(noisy, gamma=0.9)[1]
+kept = cl.batch_run(cl.CrawlerSim(noise=3.0), "q_learning", seeds=50, steps=1000,
+                    alpha=[0.05, 0.9], gamma=0.9, epsilon=0.1, Q0=planned, track_gait=True)
+print(cl.lessons.sweep_table(kept, by="alpha"))
 
 # %% [markdown]
 # ## 6. From tar to grass
@@ -181,7 +186,7 @@ history = cl.Experiment(agent, ground, steps=4000, seed=0, progress=True).run()
 
 # %%
 grass = cl.CrawlerSim(surface="grass")
-tar_gait = cl.best_gait(noisy)
+tar_gait = cl.best_gait(cl.CrawlerSim())
 print(f"on tar, steps    1–1000: {history.rewards[:1000].mean():.2f} per step")
 print(f"on grass, steps 1001–2000: {history.rewards[1000:2000].mean():.2f} per step")
 print(f"on grass, steps 3001–4000: {history.rewards[3000:].mean():.2f} per step")
@@ -195,9 +200,11 @@ ax.set_title("tar until step 1000, then grass")
 change = ax.axvline(1000, color="#6d4c41", ls=":")
 
 # %% [markdown]
-# When the ground changes, the reward drops at once. Nobody tells the robot; it just
-# keeps learning: the TD errors of the old gait are now negative, its Q-values fall, and
-# it shifts to a gait that suits grass. This is why the robot learns *all the time*
+# When the ground changes, the reward drops at once — for a while even below what the old
+# gait earns on grass, because the tar values are now wrong everywhere: as the visited
+# moves' values fall, the untried ones look better, and the robot tries them. Nobody
+# tells the robot anything; it just keeps learning, and settles on a gait that suits
+# grass. This is why the robot learns *all the time*
 # instead of learning once and stopping.
 #
 # ## 7. Save what was learned, and use it again
@@ -215,14 +222,16 @@ print("its gait on grass:", cl.greedy_cycle(reused, grass, start=ground.state))
 
 # %% [markdown]
 # A robot started with the saved table walks its grass gait from the first step — no
-# learning needed. Here it walks greedily (ε = 0) with learning switched off (no
-# learner attached) for 200 steps:
+# learning needed. Here it starts in the first cell of that gait and walks greedily
+# (ε = 0) with learning switched off (no learner attached) for 200 steps:
 
 # %%
+gait = cl.greedy_cycle(reused, grass, start=ground.state)
 walker = cl.Agent(cl.Greedy(reused, seed=0))
-steps = cl.Experiment(walker, cl.CrawlerSim(surface="grass", noise=1.0), steps=200, seed=0).run()
-print(f"reward per step with the saved table: {steps.rewards[20:].mean():.2f} "
-      "(after reaching the gait from A0)")
+walk = cl.Experiment(walker, cl.CrawlerSim(surface="grass", noise=1.0, start=gait.cells[0]),
+                     steps=200, seed=0).run()
+print(f"reward per step with the saved table: {walk.rewards.mean():.2f} "
+      f"(the gait's own: {gait.reward_per_step:.2f}; the sensor noise adds a little scatter)")
 
 # %% [markdown]
 # ## 8. In the dashboard
@@ -245,7 +254,8 @@ dashboard
 #   by α times the TD error.
 # - A single run can find the best gait; over many seeds you see how often it does.
 # - γ sets what the robot optimises: with γ = 0.5 it learns the near-sighted gait.
-# - With noisy rewards a large α keeps shaking the gait; a small α is steadier but slower.
+# - With noisy rewards a large α keeps shaking the gait; a small α is steadier but slower:
+#   the best α lies in between.
 # - Learning never stops, so the robot adapts when the ground changes; a Q-table can be
 #   saved and reused.
 #

@@ -31,15 +31,15 @@ print("simulator's best gait:", cl.best_gait(sim))
 # ## 1. Learn in simulation
 #
 # Learning on a robot is slow (every move takes the servos about 0.1 s) and wears it out,
-# so we learn in simulation first. The simulator's good strokes are rare, so the robot
-# explores a lot (ε = 0.7, see lesson 04) for 3000 simulated steps — a fraction of a
-# second here, five minutes on the real robot.
+# so we learn in simulation first: the settings of lesson 03 (α = 0.5, γ = 0.9,
+# ε = 0.2), 2000 simulated steps — a fraction of a second here, more than three minutes
+# on the real robot.
 
 # %% tags=["nbval-ignore-output"]
 Q = cl.QTable(sim)
-agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.7, seed=0))
+agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.2, seed=0))
 agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-in_simulation = cl.Experiment(agent, sim, steps=3000, seed=0, progress=True).run()
+in_simulation = cl.Experiment(agent, sim, steps=2000, seed=0, progress=True).run()
 
 # %%
 sim_gait = cl.greedy_cycle(Q, sim)
@@ -133,20 +133,20 @@ print("on the robot it walks:", cl.greedy_cycle(Q, real, start=robot.state))
 print("the robot's own best gait:", cl.best_gait(real))
 
 # %% [markdown]
-# The policy works — the robot walks forward at once, without a single learning step on
-# it — but it earns much less than in simulation, and less than the robot could. The
-# simulator is a model, and no model is the robot (the *reality gap*). So: keep learning,
-# on the robot.
+# The robot walks the simulator's gait — and goes **backwards**. The gait that was best
+# in simulation presses down in column D and lifts the arm in column E; on this robot
+# lifting from E4 costs 30 ticks (lesson 01 saw the same). The simulator is a model, and
+# no model is the robot: the *reality gap*. So: keep learning, on the robot.
 #
 # ## 5. Learning on the robot
 #
 # Same Q-table, now with a learner attached and a little exploration (ε = 0.2),
-# 1500 moves (about 2.5 minutes on the hardware).
+# 2000 moves (about 3.5 minutes on the hardware).
 
 # %% tags=["nbval-ignore-output"]
 agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.2, seed=0))
 agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-on_robot = cl.Experiment(agent, robot, steps=1500, seed=0, progress=True).run()
+on_robot = cl.Experiment(agent, robot, steps=2000, seed=0, progress=True).run()
 
 # %%
 print("after learning on the robot it walks:", cl.greedy_cycle(Q, real, start=robot.state))
@@ -155,12 +155,25 @@ print(f"reward per step, first 300 moves: {on_robot.rewards[:300].mean():.2f}, "
 ax = cl.plots.reward_per_step(on_robot.rewards, window=50, best=cl.best_gait(real).reward_per_step)
 
 # %% [markdown]
-# Starting from the simulator's values, the robot finds its real best gait far more
-# reliably than from zero: from zero, fewer than half the runs of lesson 03 found it in
-# 2000 moves; from the simulator's values, almost every run does within 1500 (over 25
-# seeds — `tests/notebooks/test_lesson_claims.py` checks it). The robot already knows
-# what moving in the air and stroking on the ground are worth, and only has to correct
-# the details of its real body.
+# The robot unlearned the backward gait: the TD errors of its moves were negative, their
+# values fell, and it found a gait that works on its own body. Did the simulator's values
+# help, compared with starting from zero? One run cannot say; 40 seeds can (`batch_run`
+# on the robot's table, which is what the virtual robot is made of):
+
+# %%
+learned = cl.batch_run(sim, "q_learning", seeds=40, steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2)
+from_sim = [cl.batch_run(real, "q_learning", seeds=[seed], steps=2000, alpha=0.5, gamma=0.9,
+                         epsilon=0.2, Q0=learned.Q[seed]).holds_best()[0] for seed in range(40)]
+from_zero = cl.batch_run(real, "q_learning", seeds=40, steps=2000, alpha=0.5, gamma=0.9,
+                         epsilon=0.2).holds_best()
+print(f"best gait on the robot after 2000 moves: from the simulator's values in "
+      f"{sum(from_sim)} of 40 runs, from zero in {sum(from_zero)} of 40")
+
+# %% [markdown]
+# Hardly a difference: the simulator's values taught the robot *that* pressing down and
+# stroking on the ground pay, but its gait is wrong for this body, and unlearning it costs
+# about as much as learning from scratch. A simulator helps as much as it resembles the
+# robot — calibrating it on a measured table (lesson 01) is what narrows the gap.
 #
 # The robot also kept a record of every reward it reported — its own reward table, like
 # the Teachingbox editor filled in live:
@@ -192,7 +205,7 @@ print("closed")
 # ```
 #
 # Here the dashboard starts with the simulation-learned table, switches to the virtual
-# robot, evaluates greedily for 200 moves, then learns for 500.
+# robot, evaluates greedily for 200 moves, then learns for 2000.
 
 # %% tags=["nbval-ignore-output"]
 saved = cl.QTable.load(cl.lessons.scratch_folder() / "simulation_q.npz", env=sim)
@@ -203,7 +216,7 @@ dashboard.evaluate_greedily()
 dashboard.run(200)
 dashboard.set_learning(True)
 dashboard.set_policy("ε-greedy")
-dashboard.run(500)
+dashboard.run(2000)
 dashboard
 
 # %%
@@ -217,9 +230,9 @@ print("back to:", dashboard.environments.kind)
 #
 # - A robot is just another environment: the same agent, policy and learner work on the
 #   simulator, the virtual robot and the real one, over the same serial protocol.
-# - A policy learned in simulation walks on the robot at once, but worse than it did in
-#   simulation: the reality gap.
-# - Learning on the robot, starting from the simulator's values, closes the gap far more
-#   reliably than learning from scratch.
+# - A policy learned in simulation runs on the robot at once — and here walks backwards:
+#   the reality gap.
+# - Learning on the robot corrects it; with a simulator this different from the robot,
+#   starting from its values is hardly better than starting from zero.
 #
 # Next lesson: which learning algorithm learns the gait fastest?

@@ -87,10 +87,11 @@ print("it was the best gait, for good, after", tracker.steps_to_best(), "steps")
 # learners; the model-based learner plans after every step, so it runs one seed at a time
 # (12 seeds).
 
-# %%
+# %% tags=["nbval-ignore-output"]
 steps = 2000
 results = {}
-for algorithm in ("q_learning", "sarsa", "q_lambda", "sarsa_lambda"):
+for algorithm in cl.lessons.progress(["q_learning", "sarsa", "q_lambda", "sarsa_lambda"],
+                                     desc="learners"):
     runs = cl.batch_run(world, algorithm, seeds=50, steps=steps, alpha=0.5, gamma=0.9,
                         epsilon=0.2, lam=0.8, track_gait=True)
     results[algorithm] = (runs.steps_to_best(), runs.rewards)

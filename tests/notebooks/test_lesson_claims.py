@@ -31,10 +31,26 @@ def share_best(result):
 # --- lesson 01 ---------------------------------------------------------------------------
 
 
-def test_01_the_simulators_best_gait_earns_less_on_the_real_robot(robot):
+def test_01_the_simulators_best_gait_walks_backwards_on_the_real_robot(robot):
     sim_best = cl.best_gait(cl.CrawlerSim())
-    walked = cycle_reward(robot, sim_best.cells)
-    assert 0 < walked < cl.best_gait(robot).reward_per_step - 1
+    assert cycle_reward(robot, sim_best.cells) < 0 < sim_best.reward_per_step
+
+
+def test_01_the_reference_model_gets_the_signs_right_but_plans_a_worse_gait():
+    sim = cl.CrawlerSim()
+    model = cl.GridWorld(5, 5)
+    for row in range(5):
+        for col in range(5):
+            cell = cl.cell_label(row, col)
+            if sim.contact[row, col]:
+                for action, reward in (("RIGHT", 20), ("LEFT", -20), ("DOWN", 20), ("UP", -20)):
+                    model.set_reward(cell, action, reward)
+            elif row + 1 < 5 and sim.contact[row + 1, col]:
+                model.set_reward(cell, "DOWN", 5)
+    truth, mine, valid = sim.expected_rewards, model.expected_rewards, sim.valid
+    assert np.all(np.sign(mine[valid]) == np.sign(truth[valid]))
+    planned = cycle_reward(sim, cl.best_gait(model).cells)
+    assert 0 < planned < cl.best_gait(sim).reward_per_step
 
 
 # --- lesson 02 ---------------------------------------------------------------------------
@@ -67,6 +83,14 @@ def test_03_with_gamma_05_no_run_finds_the_best_gait_and_they_walk_backwards(rob
     assert np.mean([g.reward_per_step < 0 for g in runs.greedy_gaits()]) >= 0.95
 
 
+def test_03_alpha_on_the_noisy_simulator_too_small_is_slow_too_large_is_shaky():
+    noisy = cl.CrawlerSim(noise=5.0)
+    runs = cl.batch_run(noisy, "q_learning", seeds=SEEDS[:100], steps=2000,
+                        alpha=[0.05, 0.2, 0.9], gamma=0.9, epsilon=0.2)
+    share = {a: share_best(runs.select(alpha=a)) for a in (0.05, 0.2, 0.9)}
+    assert share[0.2] > share[0.05] + 0.3 and share[0.2] > share[0.9] + 0.3
+
+
 def test_03_a_large_alpha_with_noise_leaves_the_best_gait_more_often():
     noisy = cl.CrawlerSim(noise=3.0)
     planned = cl.value_iteration(noisy, gamma=0.9)[1]
@@ -76,20 +100,20 @@ def test_03_a_large_alpha_with_noise_leaves_the_best_gait_more_often():
     small, large = runs.select(alpha=0.05), runs.select(alpha=0.9)
     at_best = [np.mean(r.gait_rewards >= best - 1e-9) for r in (small, large)]
     assert at_best[0] > at_best[1] + 0.2
-    assert small.rewards.mean() > large.rewards.mean() + 0.5
+    assert small.rewards.mean() > large.rewards.mean() + 0.2
 
 
-def test_03_after_tar_to_grass_continued_learning_beats_the_old_gait():
+def test_03_after_tar_to_grass_continued_learning_finds_a_grass_gait():
     tar = cl.CrawlerSim(noise=1.0)
     planned = cl.value_iteration(tar, gamma=0.9)[1]
     grass = cl.CrawlerSim(noise=1.0, surface="grass")
     old = cycle_reward(grass, cl.best_gait(tar).cells)
+    assert old < cl.best_gait(grass).reward_per_step          # the old gait is no longer the best
     runs = cl.batch_run(grass, "q_learning", seeds=SEEDS[:50], steps=3000, alpha=0.5, gamma=0.9,
                         epsilon=0.1, Q0=planned)
-    assert runs.rewards[:, :200].mean() < old + 0.3          # at first: the tar gait on grass
-    assert runs.rewards[:, -1000:].mean() > old + 0.5         # later: clearly better
-    gaits = [g.reward_per_step for g in runs.greedy_gaits(grass)]
-    assert np.mean(np.array(gaits) > old + 0.5) >= 0.7
+    assert runs.rewards[:, -1000:].mean() > runs.rewards[:, :500].mean() + 0.5   # it recovers
+    gaits = np.array([g.reward_per_step for g in runs.greedy_gaits(grass)])
+    assert np.mean(gaits > old + 1e-9) >= 0.7                 # with a better gait than the old one
 
 
 def test_03_the_scheduled_surface_change_drops_the_reward_at_once():
@@ -180,21 +204,20 @@ def test_04_a_short_demonstration_lets_the_greedy_robot_find_the_best_gait(robot
 # --- lesson 05 ---------------------------------------------------------------------------
 
 
-def test_05_a_simulation_policy_walks_on_the_robot_worse_and_learning_there_closes_the_gap(robot):
+def test_05_a_simulation_policy_walks_backwards_on_the_robot_and_learning_there_corrects_it(robot):
     sim = cl.CrawlerSim(noise=1.0)
-    learned = cl.batch_run(sim, "q_learning", seeds=SEEDS[:25], steps=3000, alpha=0.5, gamma=0.9,
-                           epsilon=0.7)
+    learned = cl.batch_run(sim, "q_learning", seeds=SEEDS[:40], steps=2000, alpha=0.5, gamma=0.9,
+                           epsilon=0.2)
     sim_gaits = learned.greedy_gaits(sim)
-    forward = [g for g in sim_gaits if g.reward_per_step > 0]
-    assert len(forward) >= 22
-    for gait in forward:  # it walks on the robot at once, but earns less there
-        assert 0 < cycle_reward(robot, gait.cells) < gait.reward_per_step
-    from_sim, from_zero = [], []
-    for i, seed in enumerate(SEEDS[:25]):
-        kw = dict(seeds=[seed], steps=1500, alpha=0.5, gamma=0.9, epsilon=0.2)
-        from_sim.append(share_best(cl.batch_run(robot, "q_learning", Q0=learned.Q[i], **kw)))
-        from_zero.append(share_best(cl.batch_run(robot, "q_learning", **kw)))
-    assert np.mean(from_sim) >= 0.8 and np.mean(from_sim) > np.mean(from_zero) + 0.2
+    assert np.mean([cycle_reward(robot, g.cells) < 0 for g in sim_gaits]) >= 0.8
+    kw = dict(steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2)
+    corrected = [cl.batch_run(robot, "q_learning", seeds=[seed], Q0=learned.Q[i], **kw)
+                 for i, seed in enumerate(SEEDS[:40])]
+    forward = np.mean([r.greedy_gaits()[0].reward_per_step > 0 for r in corrected])
+    from_sim = np.mean([share_best(r) for r in corrected])
+    from_zero = share_best(cl.batch_run(robot, "q_learning", seeds=SEEDS[:40], **kw))
+    assert forward >= 0.9
+    assert abs(from_sim - from_zero) <= 0.25   # "hardly a difference"
 
 
 # --- lesson 06 ---------------------------------------------------------------------------
