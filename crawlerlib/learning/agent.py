@@ -47,6 +47,9 @@ class Agent:
     """
 
     def __init__(self, policy) -> None:
+        if not callable(getattr(policy, "select", None)):
+            raise ValueError(f"policy must be a crawlerlib policy (with select(state, mask)), "
+                             f"e.g. cl.EpsilonGreedy(Q, epsilon=0.1); got {policy!r}")
         self.policy = policy
         self.observers: list = []
         self.state = None

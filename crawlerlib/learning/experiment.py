@@ -117,7 +117,7 @@ class Experiment:
         if not isinstance(agent, Agent):
             raise ValueError(f"agent must be a crawlerlib Agent, got {agent!r}")
         self.agent = agent
-        self.env = env
+        self.env = _checked_env(env)
         self.episodes = check_int("episodes", episodes, 1)
         self.steps = check_int("steps", steps, 1)
         self.seed = seed
@@ -175,7 +175,7 @@ class Experiment:
     def set_env(self, env) -> None:
         """Continue in another environment (e.g. the robot); the agent keeps what it learned."""
         with self.lock:
-            self.env = env
+            self.env = _checked_env(env)
             self._need_reset = True
 
     def add_episodes(self, count: int) -> None:
@@ -190,11 +190,7 @@ class Experiment:
             if self.done:
                 return None
             if self._need_reset:
-                seed = None if self._seeded else self.seed
-                state, info = self.env.reset(seed=seed)
-                self._seeded = True
-                self.agent.begin_episode(state, info)
-                self._need_reset = False
+                self._begin_episode()
             try:
                 transition, td_error = self.agent.step(self.env)
             except LookupError:
@@ -225,6 +221,21 @@ class Experiment:
         self._need_reset = True
         for callback in self.episode_observers:
             callback(self, episode, total)
+        if not self.done:
+            # Start the next episode now, so the environment (and its drawing) already
+            # shows where the next step begins. A failing reset (a robot fault) is
+            # retried, and raised, by the next step.
+            try:
+                self._begin_episode()
+            except Exception:
+                self._need_reset = True
+
+    def _begin_episode(self) -> None:
+        seed = None if self._seeded else self.seed
+        state, info = self.env.reset(seed=seed)
+        self._seeded = True
+        self.agent.begin_episode(state, info)
+        self._need_reset = False
 
     def remaining_steps(self) -> int:
         """Steps left at most (the episodes may end earlier)."""
@@ -251,6 +262,14 @@ class Experiment:
             if bar is not None:
                 bar.close()
         return self.history
+
+
+def _checked_env(env):
+    """An environment must have Gymnasium's reset() and step()."""
+    if not (callable(getattr(env, "reset", None)) and callable(getattr(env, "step", None))):
+        raise ValueError(f"env must be an environment with reset() and step(), such as "
+                         f"cl.CrawlerSim() or cl.GridWorld(5, 5); got {env!r}")
+    return env
 
 
 def _progress_bar(total: int):

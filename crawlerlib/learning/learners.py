@@ -74,6 +74,9 @@ class ExpectedSarsa(TDLearner):
 
     def __init__(self, Q, policy, alpha: float = 0.1, gamma: float = 0.9) -> None:
         super().__init__(Q, alpha, gamma)
+        if not callable(getattr(policy, "probabilities", None)):
+            raise ValueError(f"ExpectedSarsa needs the agent's policy (to average over its next "
+                             f"action), e.g. ExpectedSarsa(Q, policy); got {policy!r}")
         self.policy = policy
 
     def target(self, t: Transition) -> float:

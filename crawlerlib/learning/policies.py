@@ -266,6 +266,8 @@ class HumanTrainer(Policy):
     def __init__(self, values=None, fallback: Policy | None = None,
                  seed: int | None = None) -> None:
         super().__init__(values, seed)
+        if fallback is not None and not isinstance(fallback, Policy):
+            raise ValueError(f"fallback must be a policy (e.g. cl.Greedy(Q)) or None, got {fallback!r}")
         self.fallback = fallback
         self.queue: deque = deque()
         #: Queued moves that were not possible where the robot was, and so were skipped

@@ -77,3 +77,34 @@ def test_history_limit_is_validated():
     agent = cl.Agent(cl.RandomPolicy(seed=0))
     with pytest.raises(ValueError, match="history_limit"):
         cl.Experiment(agent, world, history_limit=0)
+
+
+def test_after_an_episode_the_next_one_starts_at_once():
+    world = cl.recorded_robot()
+    Q = cl.QTable(world)
+    trainer = cl.HumanTrainer(Q)
+    experiment = cl.Experiment(cl.Agent(trainer), world, episodes=2, steps=2, seed=0)
+    for action in ("RIGHT", "DOWN"):
+        trainer.push(action)
+        experiment.step()
+    # the episode ended in B1; the robot is back in the start cell for the next one,
+    # so a person pressing UP sees it refused where the robot is drawn
+    assert world.label(world.state) == "A0" and experiment.agent.state == world.state
+    trainer.push("UP")
+    trainer.push("DOWN")
+    assert experiment.step().transition.action == cl.Action.DOWN
+    assert trainer.skipped == [cl.Action.UP]
+    trainer.push("RIGHT")
+    experiment.step()
+    assert experiment.done and world.label(world.state) != "A0"  # no reset after the last episode
+
+
+@pytest.mark.parametrize("make, parameter", [
+    (lambda: cl.Agent(None), "policy"),
+    (lambda: cl.Experiment(cl.Agent(cl.RandomPolicy()), None), "env"),
+    (lambda: cl.ExpectedSarsa(cl.QTable(cl.recorded_robot()), None), "policy"),
+    (lambda: cl.HumanTrainer(fallback=5), "fallback"),
+])
+def test_wrong_building_blocks_are_named(make, parameter):
+    with pytest.raises(ValueError, match=parameter):
+        make()
