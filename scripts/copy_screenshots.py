@@ -24,6 +24,7 @@ TARGET = ROOT / "docs" / "img"
 #: The screenshots the README shows: file name -> what it is.
 CHOSEN = {
     "dashboard.png": "the learning dashboard of lesson 03, learning (ε moved to 0.6 mid-run)",
+    "dashboard_q_values.png": "the same dashboard's Q-values view: greedy arrows, four values per cell",
     "reward_editor.png": "the reward editor of lesson 01, cell B2 picked and a reward typed",
     "value_iteration_stepper.png": "the value-iteration stepper of lesson 02 after a few sweeps",
 }

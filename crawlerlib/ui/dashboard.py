@@ -58,6 +58,11 @@ SPEEDS = (("1", 1), ("2", 2), ("5", 5), ("10", 10), ("20", 20), ("50", 50), ("10
           ("1000", 1000), ("max", 0))
 #: The dashboard keeps at most this many steps of the experiment's history (memory stays bounded).
 HISTORY_LIMIT = 50_000
+#: The tabs, in order.
+TABS = ("Policy", "Algorithm", "Human trainer", "Environment", "Files")
+#: What to try when learning gets stuck, shown under the speed slider.
+STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimistic, Algorithm tab) "
+              "and press Reset.")
 KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
         "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
 _ERROR = '<span style="color:#c62828"><b>{}</b></span>'
@@ -95,8 +100,10 @@ class LearningDashboard:
         policy: one of :data:`POLICIES`.
         algorithm: one of :data:`ALGORITHMS`.
         alpha, gamma, epsilon, temperature, lam: the starting values of the sliders.
-        initial: the Q-table's initial value (used again by *reset*).
-        steps: steps per episode (the paper's lab: one episode of 300 steps).
+        initial: the Q-table's initial value (used again by *reset*; default 0, or the
+            initial value of the ``Q`` given).
+        steps: steps per episode; at its end the robot starts again in the start cell
+            (the paper's lab: one episode of 300 steps).
         speed: steps per second (``None``: as fast as possible).
         seed: seed of the environment and the policies (reproducible runs).
         name: a new dashboard with the same name closes this one (re-running a cell).
@@ -109,6 +116,15 @@ class LearningDashboard:
         runner: the background :class:`Runner`.
         rewards: the recent rewards (for the plot).
 
+    The defaults are chosen for a first run on the simulator: Start, and the learned gait
+    walks forward within 10 s (200 steps) in about 4 of 5 seeds and is the best gait
+    (D3 → D4 → E4 → E3, 5.00 per step) within a minute (1200 steps) in about 9 of 10
+    (measured over 100 seeds; ``tests/ui/test_ui_dashboard.py`` checks it over 40). With
+    ε = 0.2 it is about 7 in 10 within a minute; episodes of 300 steps would send the robot
+    back to the start cell, and its greedy gait from there often does not walk yet. Optimistic
+    initial values (``initial=20``) find the best gait faster still, but they change what a
+    greedy learner does after a demonstration (lesson 04), so they are the hint for a stuck run.
+
     Example::
 
         dashboard = cl.ui.LearningDashboard(cl.CrawlerSim(noise=1.0), alpha=0.5)
@@ -119,15 +135,17 @@ class LearningDashboard:
     _instances: dict[str, weakref.ref] = {}
 
     def __init__(self, env=None, *, Q=None, policy: str = "ε-greedy", algorithm: str = "Q-learning",
-                 alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.2,
-                 temperature: float = 1.0, lam: float = 0.8, initial: float = 0.0,
-                 steps: int = 300, speed: float | None = 10, seed: int | None = None,
+                 alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.3,
+                 temperature: float = 1.0, lam: float = 0.8, initial: float | None = None,
+                 steps: int = 10_000, speed: float | None = 20, seed: int | None = None,
                  name: str = "LearningDashboard", virtual_options: dict | None = None) -> None:
         self._close_previous(name)
         env = _default_env() if env is None else env
         self.name = name
         self.lock = threading.RLock()
         self.environments = Environments(env, virtual_options=virtual_options)
+        if initial is None:
+            initial = Q.initial if Q is not None else 0.0
         self.Q = Q if Q is not None else QTable(env, initial)
         self.seed = seed
         self.policies = {
@@ -192,6 +210,7 @@ class LearningDashboard:
                                                     layout=widgets.Layout(width="200px"))
         self.counter = widgets.HTML()
         self.status = widgets.HTML()
+        self.hint = widgets.HTML(f'<span style="color:#616161">{svg.escape(STUCK_HINT)}</span>')
         # Policy
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
         self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
@@ -277,16 +296,42 @@ class LearningDashboard:
                           self.environment_status]),
             widgets.VBox([self.q_path_field, widgets.HBox([self.save_q_button, self.load_q_button])]),
         ])
-        for i, title in enumerate(("Policy", "Algorithm", "Human trainer", "Environment", "Files")):
+        for i, title in enumerate(TABS):
             tabs.set_title(i, title)
         self.tabs = tabs
         controls = widgets.HBox([self.start_button, self.pause_button, self.step_button, self.reset_button,
                                  self.learning_toggle])
-        settings = widgets.HBox([self.speed_slider, self.episode_steps])
+        settings = widgets.VBox([widgets.HBox([self.speed_slider, self.episode_steps]), self.hint])
         pictures = widgets.HBox([widgets.VBox([self.robot_view, self.reward_plot, self.gait_view]),
                                  self.editor.widget])
         self.widget = widgets.VBox([controls, settings, self.counter, self.status, tabs, pictures])
+        self._add_classes()
         self._update_enabled()
+
+    def _add_classes(self) -> None:
+        """Stable CSS classes (``cl-…``) for browser tests and custom styles; the visible texts may change."""
+        named = {"cl-dashboard": self.widget, "cl-counter": self.counter, "cl-status": self.status,
+                 "cl-hint": self.hint, "cl-tabs": self.tabs, "cl-robot": self.robot_view,
+                 "cl-reward-plot": self.reward_plot, "cl-gait-bars": self.gait_view,
+                 "cl-start": self.start_button, "cl-pause": self.pause_button,
+                 "cl-step": self.step_button, "cl-reset": self.reset_button,
+                 "cl-learning": self.learning_toggle, "cl-speed": self.speed_slider,
+                 "cl-episode-steps": self.episode_steps, "cl-policy": self.policy_dropdown,
+                 "cl-epsilon": self.epsilon_slider, "cl-temperature": self.temperature_slider,
+                 "cl-evaluate": self.evaluate_button, "cl-algorithm": self.algorithm_dropdown,
+                 "cl-alpha": self.alpha_slider, "cl-gamma": self.gamma_slider,
+                 "cl-lambda": self.lambda_slider, "cl-initial": self.initial_field,
+                 "cl-move-greedy": self.greedy_button, "cl-keys": self.keys_field,
+                 "cl-record": self.record_toggle, "cl-replay": self.replay_button,
+                 "cl-environment": self.environment_buttons, "cl-port": self.port_dropdown,
+                 "cl-baud": self.baud_dropdown, "cl-connect": self.connect_button,
+                 "cl-disconnect": self.disconnect_button, "cl-environment-status": self.environment_status,
+                 "cl-q-file": self.q_path_field, "cl-save-q": self.save_q_button,
+                 "cl-load-q": self.load_q_button}
+        named.update({f"cl-move-{action.name.lower()}": button
+                      for action, button in self.move_buttons.items()})
+        for name, widget in named.items():
+            widget.add_class(name)
 
     def _wire(self) -> None:
         """Connect the widgets to the methods (each callback is one line)."""
@@ -709,7 +754,7 @@ class LearningDashboard:
             world = self.environments.model_world()
             learned = greedy_cycle(self.Q, world, start=env.state) if world is not None else None
             best = self._best(world) if world is not None else None
-            rewards = list(self.rewards)
+            rewards, steps = list(self.rewards), self.experiment.total_steps
             self.editor.model = world  # gaits on the live table are measured in the model
             editor_frame = self.editor.frame()
             counter = self._counter_text()
@@ -719,7 +764,7 @@ class LearningDashboard:
             f"last move {Action(transition.action).name}: reward {svg.number(transition.reward)}")
         if poses:
             self.robot_view.value = svg.robot(poses, duration=duration, note=note)
-        self.reward_plot.value = svg.reward_plot(rewards)
+        self.reward_plot.value = svg.reward_plot(rewards, steps=steps)  # real step numbers
         self.gait_view.value = svg.gait_bars(learned, best)
         self.editor.picture.value = editor_frame
         self.counter.value = counter

@@ -178,7 +178,23 @@ class RewardEditor:
             widgets.HBox([self.view_buttons, self.learned_box, self.best_box]),
             widgets.HBox([self.picture, side] if editing else [self.picture]),
         ] + ([self.status] if editing else []))
+        self._add_classes()
         self._rebuild_for_size()
+
+    def _add_classes(self) -> None:
+        """Stable CSS classes (``cl-…``) for browser tests and custom styles; the visible texts may change."""
+        named = {"cl-reward-editor": self.widget, "cl-grid-picture": self.picture,
+                 "cl-view": self.view_buttons, "cl-learned-gait": self.learned_box,
+                 "cl-best-gait": self.best_box, "cl-cell": self.cell_dropdown,
+                 "cl-terminal": self.terminal_box, "cl-start-here": self.start_button,
+                 "cl-rows": self.rows_field, "cl-cols": self.cols_field, "cl-resize": self.resize_button,
+                 "cl-file": self.path_field, "cl-load": self.load_button, "cl-save": self.save_button,
+                 "cl-editor-status": self.status, "cl-picker": self.picker}
+        for action in EDITOR_ORDER:
+            named[f"cl-reward-{action.name.lower()}"] = self.reward_fields[action]
+            named[f"cl-wall-{action.name.lower()}"] = self.wall_boxes[action]
+        for name, widget in named.items():
+            widget.add_class(name)
 
     def _rebuild_for_size(self) -> None:
         """Picker buttons, drop-down options and size fields for the world's current size."""
@@ -196,6 +212,8 @@ class RewardEditor:
                 button = widgets.Button(description=label, tooltip=f"select {label}",
                                         layout=widgets.Layout(width="40px", height="26px", padding="0"))
                 button.on_click(lambda _, lab=label: self._guard(self.select, lab))
+                button.add_class("cl-pick")
+                button.add_class(f"cl-pick-{label}")
                 buttons.append(button)
             self.picker.children = buttons
             self.picker.layout = widgets.Layout(grid_template_columns=f"repeat({world.cols}, 40px)",

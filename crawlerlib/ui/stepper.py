@@ -70,6 +70,13 @@ class ValueIterationStepper:
         self.widget = widgets.VBox([controls, self.status,
                                     widgets.HBox([self.picture,
                                                   widgets.VBox([self.residual_plot, self.gait_view])])])
+        # Stable CSS classes for browser tests and custom styles (the visible texts may change).
+        for name, widget in {"cl-vi-stepper": self.widget, "cl-sweep": self.sweep_button,
+                             "cl-play": self.play, "cl-vi-reset": self.reset_button,
+                             "cl-vi-gamma": self.gamma_slider, "cl-vi-status": self.status,
+                             "cl-vi-picture": self.picture, "cl-residual-plot": self.residual_plot,
+                             "cl-vi-gait-bars": self.gait_view}.items():
+            widget.add_class(name)
 
     def _repr_mimebundle_(self, **kwargs):
         bundle = self.widget._repr_mimebundle_(**kwargs)

@@ -101,11 +101,18 @@ def _text(x: float, y: float, content: str, size: float, fill: str = "#212121",
 
 #: Shared styles of the grid drawings. The class names are prefixed (``cl-``) and the rules
 #: are the same in every drawing, because a page shows many SVGs and their styles mix.
+#: The numbers at the cells' sides get a white halo, so they stay legible over fills and gait lines.
 _STYLE = ("<style>.cl-up,.cl-down{text-anchor:middle}.cl-left{text-anchor:start}"
           ".cl-right{text-anchor:end}"
+          ".cl-up,.cl-down,.cl-left,.cl-right{paint-order:stroke;stroke:#fff;"
+          "stroke-width:3px;stroke-linejoin:round;stroke-opacity:0.85}"
           f".cl-pos{{fill:{POSITIVE}}}.cl-neg{{fill:{NEGATIVE}}}.cl-zero{{fill:{ZERO}}}"
           ".cl-pale{fill:#cfcfcf}.cl-q{fill:#263238}</style>")
 _SIDE_CLASS = ("cl-up", "cl-down", "cl-left", "cl-right")
+#: The same halo as attributes, for single texts.
+_HALO = (' paint-order="stroke" stroke="#ffffff" stroke-width="3" stroke-linejoin="round"'
+         ' stroke-opacity="0.85"')
+
 
 
 class _Grid:
@@ -113,13 +120,13 @@ class _Grid:
 
     def __init__(self, rows: int, cols: int, cell: float | None = None, legend_lines: int = 0):
         self.rows, self.cols = rows, cols
-        self.cell = float(cell) if cell else float(max(26, min(66, 560 // max(rows, cols))))
+        self.cell = float(cell) if cell else float(max(26, min(76, 560 // max(rows, cols))))
         self.left = 10 + 7 * len(str(rows - 1))
         self.top = 18.0
         self.legend = 16.0 * legend_lines
         self.width = self.left + cols * self.cell + 6
         self.height = self.top + rows * self.cell + 6 + self.legend
-        self.font = max(7.0, self.cell * 0.2)
+        self.font = max(7.0, min(14.0, self.cell * 0.18))
 
     def x(self, col: int) -> float:
         return self.left + col * self.cell
@@ -146,11 +153,16 @@ class _Grid:
         d += "".join(f"M{x0:.1f},{self.y(r):.1f}H{x1:.1f}" for r in range(self.rows + 1))
         return f'<path d="{d}" stroke="#b0bec5" fill="none"/>'
 
-    def side_positions(self, row: int, col: int):
-        """Text anchor points of the four actions in a cell: UP, DOWN, LEFT, RIGHT."""
-        x, y, c, f = self.x(col), self.y(row), self.cell, self.font
+    def side_positions(self, row: int, col: int, font: float | None = None, inset: float | None = None):
+        """Text anchor points of the four actions in a cell: UP, DOWN, LEFT, RIGHT.
+
+        ``inset``: the LEFT and RIGHT numbers' distance from the cell's sides (default: a
+        little room from the neighbours' numbers).
+        """
+        x, y, c, f = self.x(col), self.y(row), self.cell, font or self.font
+        inset = max(2.5, c * 0.07) if inset is None else inset
         mid = y + c / 2 + f * 0.35
-        return ((x + c / 2, y + f + 1), (x + c / 2, y + c - 3), (x + 3, mid), (x + c - 3, mid))
+        return ((x + c / 2, y + f + 1), (x + c / 2, y + c - 3), (x + inset, mid), (x + c - inset, mid))
 
 
 def _cell_index(cell, rows: int, cols: int) -> tuple[int, int] | None:
@@ -189,9 +201,10 @@ def _cell_fill(grid: _Grid, row: int, col: int, classes: str) -> str:
             f'height="{grid.cell:.1f}" fill="{paint}"/>')
 
 
-def _side_texts(grid: _Grid, row: int, col: int, values, possible, paints) -> str:
+def _side_texts(grid: _Grid, row: int, col: int, values, possible, paints,
+                font: float | None = None, inset: float | None = None) -> str:
     parts = []
-    for a, (tx, ty) in enumerate(grid.side_positions(row, col)):
+    for a, (tx, ty) in enumerate(grid.side_positions(row, col, font, inset)):
         if possible[a]:
             parts.append(f'<text x="{tx:.0f}" y="{ty:.0f}" class="{_SIDE_CLASS[a]} {paints[a]}">'
                          f'{number(values[a])}</text>')
@@ -275,13 +288,19 @@ def _normalise_gaits(gaits) -> list:
     return list(gaits)
 
 
-def _finish(grid: _Grid, parts: list[str], world, gaits, selected, title: str) -> str:
-    """Walls, gaits, the selection and the legend on top of the cells; the whole document."""
-    if world is not None:
-        parts.append(_walls(grid, world.walls))
+def _finish(grid: _Grid, fills: list[str], cells: list[str], world, gaits, selected, title: str) -> str:
+    """The whole document, bottom to top: the cells' fills, the grid lines, walls and gaits,
+    then the cells' numbers and arrows (so no line hides a number), the selection, the legend."""
+    walls = _walls(grid, world.walls) if world is not None else ""
     shapes, legend = _gaits(grid, gaits, grid.rows, grid.cols)
-    parts += [shapes, _selection(grid, selected), legend]
+    parts = [_STYLE, grid.axes(), *fills, grid.lines(), walls, shapes, *cells,
+             _selection(grid, selected), legend]
     return document(grid.width, grid.height, parts, title)
+
+
+def _background(grid: _Grid) -> str:
+    return (f'<rect x="{grid.x(0):.1f}" y="{grid.y(0):.1f}" width="{grid.cell * grid.cols:.1f}" '
+            f'height="{grid.cell * grid.rows:.1f}" fill="#ffffff"/>')
 
 
 def reward_table(world, *, selected=None, current=None, observed: np.ndarray | None = None,
@@ -315,20 +334,19 @@ def reward_table(world, *, selected=None, current=None, observed: np.ndarray | N
     paints = np.where(rewards > 0, "cl-pos", np.where(rewards < 0, "cl-neg", "cl-zero"))
     if observed is not None:
         paints = np.where(np.asarray(observed, bool).reshape(rows, cols, N_ACTIONS), paints, "cl-pale")
-    parts = [_STYLE, f'<rect x="{grid.x(0):.1f}" y="{grid.y(0):.1f}" width="{grid.cell * cols:.1f}" '
-                     f'height="{grid.cell * rows:.1f}" fill="#ffffff"/>', grid.axes()]
+    fills = [_background(grid)] + [_cell_fill(grid, row, col, classes)
+                                   for (row, col), classes in flags.items()]
     cells = [f'<g font-size="{grid.font:.1f}">']
     numbers, possible, paints = rewards.tolist(), valid.tolist(), paints.tolist()
     for row in range(rows):
         for col in range(cols):
             classes = flags.get((row, col), "")
-            cells.append(_open_cell(row, col, classes) + _cell_fill(grid, row, col, classes)
+            cells.append(_open_cell(row, col, classes)
                          + _side_texts(grid, row, col, numbers[row][col], possible[row][col],
                                        paints[row][col])
                          + _marks(grid, row, col, classes) + "</g>")
     cells.append("</g>")
-    parts += cells + [grid.lines()]
-    return _finish(grid, parts, world, gaits, selected, "reward table")
+    return _finish(grid, fills, cells, world, gaits, selected, "reward table")
 
 
 def _values_of(Q) -> np.ndarray:
@@ -373,38 +391,54 @@ def q_values(Q, world=None, *, rows: int | None = None, cols: int | None = None,
     scale = float(finite.max()) if finite.size else 0.0
     c = grid.cell
     paints = ("cl-q",) * N_ACTIONS
-    fills = colors(values, scale).tolist()
+    colours = colors(values, scale).tolist()
     best = best_actions(values, valid)
     single = (best.sum(-1) == 1).tolist()
     arrow = best.argmax(-1).tolist()
     terminal = world.terminal.tolist() if world is not None else [[False] * cols] * rows
     shaded = (valid & (values != 0)).tolist()
     numbers, possible = values.tolist(), valid.tolist()
-    parts = [_STYLE, f'<rect x="{grid.x(0):.1f}" y="{grid.y(0):.1f}" width="{c * cols:.1f}" '
-                     f'height="{c * rows:.1f}" fill="#ffffff"/>', grid.axes(),
-             f'<g font-size="{grid.font * 0.85:.1f}">']
+    fills = [_background(grid)]
+    font = _q_font(grid)
+    cells = [f'<g font-size="{font:.1f}">']
     for row in range(rows):
         for col in range(cols):
             classes = flags.get((row, col), "")
             x, y = grid.x(col), grid.y(row)
             cx, cy = x + c / 2, y + c / 2
-            corners = ((x, y), (x + c, y), (x + c, y + c), (x, y + c))
-            cell_parts = [_open_cell(row, col, classes), _cell_fill(grid, row, col, classes)]
-            if "current" not in classes and "terminal" not in classes:
+            if "current" in classes or "terminal" in classes:
+                fills.append(_cell_fill(grid, row, col, classes))
+            else:
+                corners = ((x, y), (x + c, y), (x + c, y + c), (x, y + c))
                 for a, (i, j) in enumerate(((0, 1), (3, 2), (0, 3), (1, 2))):  # UP, DOWN, LEFT, RIGHT
                     if shaded[row][col][a]:
                         (x1, y1), (x2, y2) = corners[i], corners[j]
-                        cell_parts.append(f'<polygon points="{x1:.0f},{y1:.0f} {x2:.0f},{y2:.0f} '
-                                          f'{cx:.0f},{cy:.0f}" fill="{fills[row][col][a]}"/>')
-            cell_parts.append(_side_texts(grid, row, col, numbers[row][col], possible[row][col], paints))
+                        fills.append(f'<polygon points="{x1:.0f},{y1:.0f} {x2:.0f},{y2:.0f} '
+                                     f'{cx:.0f},{cy:.0f}" fill="{colours[row][col][a]}"/>')
+            cell_parts = [_open_cell(row, col, classes),
+                          # at the very sides: the middle belongs to the greedy arrow
+                          _side_texts(grid, row, col, numbers[row][col], possible[row][col], paints,
+                                      font, inset=2.5)]
             if single[row][col] and not terminal[row][col]:
-                a = arrow[row][col]
-                cell_parts.append(_text(cx, cy + c * 0.08, ACTION_ARROWS[a], c * 0.24, "#0d47a1",
-                                        extra=f' class="greedy" data-action="{Action(a).name}"'))
+                cell_parts.append(_greedy_badge(cx, cy, c, arrow[row][col]))
             cell_parts.append(_marks(grid, row, col, classes) + "</g>")
-            parts.append("".join(cell_parts))
-    parts += ["</g>", grid.lines()]
-    return _finish(grid, parts, world, gaits, selected, "Q-values")
+            cells.append("".join(cell_parts))
+    cells.append("</g>")
+    return _finish(grid, fills, cells, world, gaits, selected, "Q-values")
+
+
+def _q_font(grid: _Grid) -> float:
+    """The Q-values' font: four numbers and an arrow share a cell, so a little smaller."""
+    return max(7.0, min(12.0, grid.cell * 0.15))
+
+
+def _greedy_badge(cx: float, cy: float, c: float, action: int) -> str:
+    """The greedy arrow in the middle of a cell, on a small white disc (clear of the four numbers)."""
+    size = c * 0.21
+    return (f'<circle class="greedy-badge" cx="{cx:.1f}" cy="{cy:.1f}" r="{c * 0.1:.1f}" '
+            f'fill="#ffffff" fill-opacity="0.9"/>'
+            + _text(cx, cy + size * 0.34, ACTION_ARROWS[action], size, "#0d47a1",
+                    extra=f' font-weight="bold" class="greedy" data-action="{Action(action).name}"'))
 
 
 def best_actions(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -451,7 +485,7 @@ def state_values(V, world, *, Q=None, selected=None, current=None, gaits=None,
     numbers = values.tolist()
     c = grid.cell
     offsets = ((0, -0.3), (0, 0.36), (-0.32, 0.04), (0.32, 0.04))
-    parts = [_STYLE, grid.axes()]
+    backgrounds, cells = [], []
     for row in range(rows):
         for col in range(cols):
             classes = flags.get((row, col), "")
@@ -459,19 +493,19 @@ def state_values(V, world, *, Q=None, selected=None, current=None, gaits=None,
             cx, cy = x + c / 2, y + c / 2
             fill = CURRENT_FILL if "current" in classes else (
                 TERMINAL_FILL if "terminal" in classes else fills[row][col])
+            backgrounds.append(f'<rect x="{x:.1f}" y="{y:.1f}" width="{c:.1f}" height="{c:.1f}" '
+                               f'fill="{fill}"/>')
             cell_parts = [_open_cell(row, col, classes),
-                          f'<rect x="{x:.1f}" y="{y:.1f}" width="{c:.1f}" height="{c:.1f}" fill="{fill}"/>',
                           _text(cx, cy + grid.font * 0.35, number(numbers[row][col]), grid.font * 1.05,
-                                "#212121", extra=' class="value"')]
+                                "#212121", extra=' class="value"' + _HALO)]
             for a in arrows[row][col]:
                 dx, dy = offsets[a]
                 cell_parts.append(_text(cx + dx * c, cy + dy * c + c * 0.06, ACTION_ARROWS[a],
                                         c * 0.24, "#0d47a1",
-                                        extra=f' class="greedy" data-action="{Action(a).name}"'))
+                                        extra=f' class="greedy" data-action="{Action(a).name}"' + _HALO))
             cell_parts.append(_marks(grid, row, col, classes) + "</g>")
-            parts.append("".join(cell_parts))
-    parts.append(grid.lines())
-    return _finish(grid, parts, world, gaits, selected, "state values")
+            cells.append("".join(cell_parts))
+    return _finish(grid, backgrounds, cells, world, gaits, selected, "state values")
 
 
 # --- charts ----------------------------------------------------------------------------------
@@ -543,16 +577,28 @@ def running_average(values: Sequence[float], window: int) -> np.ndarray:
 
 
 def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,
-                width: float = 380, height: float = 130) -> str:
-    """Reward per step with its running average (the paper's Fig. 5 curve), last ``last`` steps."""
+                width: float = 380, height: float = 130, steps: int | None = None) -> str:
+    """Reward per step with its running average (the paper's Fig. 5 curve), last ``last`` steps.
+
+    Args:
+        rewards: the recent rewards, oldest first (a learner may keep only the latest ones).
+        window: steps in the running average.
+        last: how many of the latest steps to draw.
+        width, height: size in pixels.
+        steps: the real step number of the last reward (default ``len(rewards)``): the title
+            and the x axis show real step numbers even when ``rewards`` holds only the latest.
+    """
     rewards = np.asarray(rewards, dtype=float)
+    steps = len(rewards) if steps is None else int(steps)
+    if steps < len(rewards):
+        raise ValueError(f"steps must be at least the number of rewards ({len(rewards)}), got {steps}")
     average = running_average(rewards, window)
     start = max(0, len(rewards) - last)
     mean = f"{average[-1]:.2f}" if len(average) else "–"
     return line_chart([(rewards[start:], "#b0bec5", "reward"),
                        (average[start:], "#1565c0", f"average of {window}")],
-                      width=width, height=height, x0=start,
-                      title=f"reward per step · step {len(rewards)} · average {mean}")
+                      width=width, height=height, x0=steps - (len(rewards) - start),
+                      title=f"reward per step · step {steps} · average {mean}")
 
 
 def gait_bars(learned, best, *, width: float = 380, name: str = "learned") -> str:

@@ -3,6 +3,10 @@
 Headless tests prove the widgets' logic; these prove what a student meets: the widgets
 are drawn as widgets (not as text), a run animates, and clicks and drags reach the kernel
 while it learns. Fixtures (the server, the browser, the Notebook driver) are in conftest.py.
+
+The apps' parts are found by their stable CSS classes (``cl-dashboard``, ``cl-counter``,
+``cl-start`` …, set with ``add_class`` in crawlerlib/ui; tests/ui checks they are there),
+never by their visible texts, so rewording a button or a label does not break these tests.
 """
 
 from __future__ import annotations
@@ -17,6 +21,10 @@ from pathlib import Path
 
 import nbformat
 import pytest
+
+from crawlerlib.ui.dashboard import TABS
+from crawlerlib.ui.editor import VIEWS
+from crawlerlib.ui.environments import KINDS, SERIAL
 
 SCREENSHOTS = Path(__file__).resolve().parents[2] / "screenshots"  # git-ignored
 
@@ -90,7 +98,6 @@ LESSONS = {
     "03": "notebooks/solutions/03_q_learning.ipynb",
     "05": "notebooks/solutions/05_from_simulation_to_the_robot.ipynb",
 }
-ARROWS = {"UP": "↑", "DOWN": "↓", "LEFT": "←", "RIGHT": "→"}
 
 
 class VirtualRobotProcess:
@@ -138,24 +145,21 @@ def virtual_robot():
 
 
 class Dashboard:
-    """The LearningDashboard of a lesson, as the page shows it."""
+    """The LearningDashboard of a lesson, as the page shows it (its parts found by their ``cl-`` classes)."""
 
     def __init__(self, nb):
         self.nb, self.page = nb, nb.page
-        start = self.page.locator("button.jupyter-button:text-is('Start')")
-        self.root = self.page.locator(".jp-OutputArea-output > .widget-vbox", has=start).last
-        self.counter = self.root.locator(".widget-html", has_text=re.compile(r"step \d+ · episode"))
-        self.robot = self.root.locator(".widget-html", has=self.page.locator("svg .wheel")).first
+        self.root = self.page.locator(".jp-OutputArea-output .cl-dashboard").last
+        self.counter = self.root.locator(".cl-counter")
+        self.status = self.root.locator(".cl-status")
+        self.robot = self.root.locator(".cl-robot")
 
-    def button(self, name: str):
-        return self.root.locator(f"button.jupyter-button:text-is('{name}')")
+    def part(self, name: str):
+        """The widget with class ``cl-<name>``: ``part("start")`` is the Start button."""
+        return self.root.locator(f".cl-{name}")
 
     def tab(self, title: str) -> None:
-        self.root.locator(".lm-TabBar-tab", has_text=title).first.click()
-
-    def slider(self, description: str):
-        label = self.page.locator(f"label.widget-label:text-is('{description}')")
-        return self.root.locator(".widget-slider", has=label)
+        self.part("tabs").locator(".lm-TabBar-tab").nth(TABS.index(title)).click()
 
     def steps(self) -> int:
         return int(re.search(r"step (\d+)", self.counter.inner_text()).group(1))
@@ -169,27 +173,37 @@ class Dashboard:
             arg=[self.counter.element_handle(), more_than], timeout=timeout)
         return self.steps()
 
+    def wait_text(self, part, pattern, timeout: float = 30_000) -> None:
+        """Wait until a part (a locator) shows text matching ``pattern`` (a string or regex)."""
+        part.filter(has_text=pattern).wait_for(timeout=timeout)
+
     def kernel(self, expression: str) -> str:
         return self.nb.kernel(f"print({expression})").strip()
 
     def set_policy(self, name: str) -> None:
         self.tab("Policy")
-        dropdown = self.root.locator(".widget-dropdown", has=self.page.locator("label:text-is('policy')"))
-        dropdown.locator("select").select_option(name)
+        self.part("policy").locator("select").select_option(name)
         self.page.wait_for_function("el => !el.disabled",
-                                    arg=self.slider("ε").locator(".noUi-handle").element_handle())
+                                    arg=self.part("epsilon").locator(".noUi-handle").element_handle())
+
+    def learning_on(self) -> None:
+        """Switch learning on if it is off (the toggle is ``mod-active`` while on)."""
+        toggle = self.part("learning")
+        if "mod-active" not in (toggle.get_attribute("class") or "").split():
+            toggle.click()
+            self.root.locator(".cl-learning.mod-active").wait_for()
 
 
-def _open_lesson(open_notebook, path: str, frame: str = "svg .wheel"):
+def _open_lesson(open_notebook, path: str, frame: str = ".cl-robot svg .wheel"):
     """Open a lesson and run all its cells.
 
     Returns the notebook and the seconds from opening to the first drawn frame (the first
-    widget picture matching ``frame``; by default the robot drawing).
+    widget picture matching ``frame``; by default the dashboard's robot drawing).
     """
     started = time.perf_counter()
     nb = open_notebook(path)
     nb.run_all()
-    nb.page.locator(f".jp-OutputArea-output .jupyter-widgets {frame}").first.wait_for(timeout=180_000)
+    nb.page.locator(f".jp-OutputArea-output {frame}").first.wait_for(timeout=180_000)
     first_frame = time.perf_counter() - started
     nb.wait_all_run()
     return nb, first_frame
@@ -197,14 +211,14 @@ def _open_lesson(open_notebook, path: str, frame: str = "svg .wheel"):
 
 def _check_human_trainer(dash: Dashboard) -> None:
     """A move button moves the robot exactly one cell (and one step)."""
-    dash.button("Pause").click()
+    dash.part("pause").click()
     # The status line says so once the runner has stopped (the click is a message to the kernel).
-    dash.root.get_by_text(re.compile(r"paused after step \d+")).wait_for()
+    dash.wait_text(dash.status, re.compile(r"paused after step \d+"))
     if dash.kernel("dashboard.experiment.step_in_episode") == "0":
         # At an episode's end the next move starts a new episode in the start cell, not in
         # the cell drawn: take one step first, so the robot is where the picture shows it.
         before = dash.steps()
-        dash.button("Step").click()
+        dash.part("step").click()
         dash.wait_steps(before)
     dash.tab("Human trainer")
     state = int(dash.kernel("dashboard.env.state"))
@@ -212,7 +226,7 @@ def _check_human_trainer(dash: Dashboard) -> None:
     move = re.findall(r"'(\w+)'", moves)[0]
     expected = int(dash.kernel(f"dashboard.env.successor[{state}, cl.Action.{move}]"))
     before, drawing = dash.steps(), dash.drawing()
-    dash.button(f"{move.capitalize()} {ARROWS[move]}").click()
+    dash.part(f"move-{move.lower()}").click()
     assert dash.wait_steps(before) == before + 1
     dash.page.wait_for_function("([el, old]) => el.innerHTML !== old",
                                 arg=[dash.robot.element_handle(), drawing])
@@ -226,13 +240,11 @@ def _check_human_trainer(dash: Dashboard) -> None:
 def _check_start_and_epsilon(dash: Dashboard, lesson: str, note) -> None:
     """Start animates the robot and the counter; the ε slider acts on the running policy."""
     dash.set_policy("ε-greedy")
-    if dash.button("Learning off").count():  # lesson 00 only drives the robot: learn here too
-        dash.button("Learning off").click()
-        dash.button("Learning on").wait_for()
-    dash.nb.drag_slider(dash.slider("steps/s"), 1.0)
-    assert dash.slider("steps/s").locator(".widget-readout").inner_text() == "max"
+    dash.learning_on()  # lesson 00 only drives the robot: learn here too
+    dash.nb.drag_slider(dash.part("speed"), 1.0)
+    assert dash.part("speed").locator(".widget-readout").inner_text() == "max"
     before, drawing = dash.steps(), dash.drawing()
-    dash.button("Start").click()
+    dash.part("start").click()
     dash.wait_steps(before + 50)
     assert dash.drawing() != drawing, "the robot drawing did not change while learning"
 
@@ -249,7 +261,7 @@ def _check_start_and_epsilon(dash: Dashboard, lesson: str, note) -> None:
          f"{dash.counter.inner_text()!r}")
 
     # ε during the run.
-    slider = dash.slider("ε")
+    slider = dash.part("epsilon")
     old = float(dash.kernel("dashboard.policy.epsilon"))
     target = 0.6 if old < 0.4 else 0.1
     dash.nb.drag_slider(slider, target)
@@ -264,30 +276,30 @@ def _check_start_and_epsilon(dash: Dashboard, lesson: str, note) -> None:
     assert dash.kernel("dashboard.running") == "True", "moving ε stopped the run"
     now = dash.steps()
     dash.wait_steps(now + 50)
-    page.get_by_text(f"ε now {shown:.3f}").first.wait_for()  # the counter shows the new ε
+    dash.wait_text(dash.counter, f"ε now {shown:.3f}")  # the counter shows the new ε
 
 
 def _check_virtual_robot(dash: Dashboard, robot: VirtualRobotProcess) -> None:
     """The environment switch connects to the test's virtual robot and learning goes on there."""
     dash.tab("Environment")
-    dash.button("Serial robot").click()
-    port = dash.root.locator(".widget-text", has=dash.page.locator("label:text-is('port')")).locator("input")
+    dash.part("environment").locator("button").nth(KINDS.index(SERIAL)).click()
+    port = dash.part("port").locator("input")
     port.fill(robot.url)
     port.press("Tab")
-    dash.button("Connect").click()
-    dash.root.get_by_text("now in the serial robot").wait_for(timeout=30_000)
+    dash.part("connect").click()
+    dash.wait_text(dash.part("environment-status"), "now in the serial robot")
     assert dash.kernel("dashboard.environments.kind") == "Serial robot"
     assert robot.url in dash.kernel("repr(dashboard.env)")
     walks, before = robot.walks, dash.steps()
-    dash.button("Start").click()
+    dash.part("start").click()
     dash.wait_steps(before + 20, timeout=30_000)
     assert dash.kernel("dashboard.running") == "True"
     deadline = time.monotonic() + 10
     while robot.walks < walks + 20 and time.monotonic() < deadline:
         time.sleep(0.2)  # it prints its log five times a second
     assert robot.walks >= walks + 20, "the steps did not go to the virtual robot"
-    dash.button("Pause").click()
-    dash.button("Disconnect").click()
+    dash.part("pause").click()
+    dash.part("disconnect").click()
 
 
 @pytest.mark.parametrize("lesson", sorted(LESSONS))
@@ -303,32 +315,51 @@ def test_lesson_dashboard_in_browser(lesson, open_notebook, virtual_robot, note)
     dash.root.scroll_into_view_if_needed()
     _check_start_and_epsilon(dash, lesson, note)
     if lesson == "03":
-        SCREENSHOTS.mkdir(exist_ok=True)
-        dash.root.screenshot(path=str(SCREENSHOTS / "dashboard.png"))
+        _screenshots(dash)
     _check_human_trainer(dash)
     dash.set_policy("ε-greedy")
     _check_virtual_robot(dash, virtual_robot)
 
 
-def _app(nb, button: str):
-    """The widget app (the output's top box) that has a button with this text."""
-    has = nb.page.locator(f"button.jupyter-button:text-is('{button}')")
-    return nb.page.locator(".jp-OutputArea-output > .widget-vbox", has=has).first
+def _screenshots(dash: Dashboard) -> None:
+    """The whole dashboard while it learns, and its Q-values view (arrows and numbers)."""
+    SCREENSHOTS.mkdir(exist_ok=True)
+    page, size = dash.page, dash.page.viewport_size
+    page.set_viewport_size({"width": size["width"], "height": 1400})  # the dashboard is taller than 960
+    try:
+        dash.root.scroll_into_view_if_needed()
+        dash.root.screenshot(path=str(SCREENSHOTS / "dashboard.png"))
+        _q_values_screenshot(dash)
+    finally:
+        page.set_viewport_size(size)
+
+
+def _q_values_screenshot(dash: Dashboard) -> None:
+    """The dashboard's Q-values view, then back to the rewards."""
+    editor = dash.part("reward-editor")
+    views = [value for _, value in VIEWS]
+    picture = editor.locator(".cl-grid-picture")
+    drawn = picture.inner_html()
+    editor.locator(".cl-view button").nth(views.index("q")).click()
+    dash.page.wait_for_function("([el, old]) => el.innerHTML !== old && el.querySelector('.greedy-badge')",
+                                arg=[picture.element_handle(), drawn])
+    editor.screenshot(path=str(SCREENSHOTS / "dashboard_q_values.png"))
+    editor.locator(".cl-view button").nth(views.index("rewards")).click()
 
 
 def test_reward_editor_in_browser(open_notebook, note):
     """Lesson 01's reward editor: a picked cell and a typed reward reach the kernel's world."""
     nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/01_model_the_rewards.ipynb",
-                                   frame="svg")
+                                   frame=".cl-reward-editor .cl-grid-picture svg")
     assert nb.errors() == [] and nb.widget_reprs() == []
-    editor = _app(nb, "resize")
+    editor = nb.page.locator(".jp-OutputArea-output .cl-reward-editor:has(.cl-resize)").first  # `editor`
     editor.scroll_into_view_if_needed()
-    picture = editor.locator(".widget-html", has=nb.page.locator("svg")).first
+    picture = editor.locator(".cl-grid-picture")
     drawn = picture.inner_html()
-    editor.locator("button.jupyter-button[title='select B2']").click()
+    editor.locator(".cl-pick-B2").click()
     nb.page.wait_for_function("el => el.value === 'B2'",
-                              arg=editor.locator(".widget-dropdown select").first.element_handle())
-    right = editor.locator(".widget-text", has=nb.page.locator("label:text-is('Right')")).locator("input")
+                              arg=editor.locator(".cl-cell select").element_handle())
+    right = editor.locator(".cl-reward-right input")
     right.fill("5")
     right.press("Enter")
     nb.page.wait_for_function("([el, old]) => el.innerHTML !== old", arg=[picture.element_handle(), drawn])
@@ -342,16 +373,17 @@ def test_reward_editor_in_browser(open_notebook, note):
 def test_value_iteration_stepper_in_browser(open_notebook, note):
     """Lesson 02's stepper: the sweep button and the Play ticker (a browser-only timer) sweep."""
     nb, first_frame = _open_lesson(open_notebook, "notebooks/solutions/02_value_iteration.ipynb",
-                                   frame="svg")
+                                   frame=".cl-vi-stepper .cl-vi-picture svg")
     assert nb.errors() == [] and nb.widget_reprs() == []
-    stepper = _app(nb, "sweep")
+    stepper = nb.page.locator(".jp-OutputArea-output .cl-vi-stepper").first
     stepper.scroll_into_view_if_needed()
+    status = stepper.locator(".cl-vi-status")
     sweeps = int(nb.kernel("print(len(stepper.history))"))
-    stepper.locator("button.jupyter-button:text-is('sweep')").click()
-    stepper.get_by_text(re.compile(rf"^sweep {sweeps + 1}:")).wait_for()
-    play = stepper.locator(".widget-play")
+    stepper.locator(".cl-sweep").click()
+    status.filter(has_text=re.compile(rf"^sweep {sweeps + 1}:")).wait_for()
+    play = stepper.locator(".cl-play")
     play.locator("button:has(i.fa-play)").click()  # the Play widget's timer lives in the browser
-    stepper.get_by_text(re.compile(rf"^sweep {sweeps + 3}:")).wait_for(timeout=20_000)
+    status.filter(has_text=re.compile(rf"^sweep {sweeps + 3}:")).wait_for(timeout=20_000)
     play.locator("button:has(i.fa-pause)").click()
     assert int(nb.kernel("print(len(stepper.history))")) >= sweeps + 3
     SCREENSHOTS.mkdir(exist_ok=True)

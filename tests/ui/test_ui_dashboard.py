@@ -10,7 +10,7 @@ import pytest
 import crawlerlib as cl
 from crawlerlib.learning.model_based import ModelBasedLearner
 from crawlerlib.robot.virtual import VirtualRobot
-from crawlerlib.ui.dashboard import LearningDashboard
+from crawlerlib.ui.dashboard import TABS, LearningDashboard
 from crawlerlib.worlds.crawler import CrawlerSim
 
 pytestmark = pytest.mark.timeout(60)
@@ -365,3 +365,80 @@ def test_the_dashboard_learns_exactly_like_the_plain_library(dashboards):
     agent.add_observer(cl.QLearning(Q, 0.5, 0.9))
     cl.Experiment(agent, env, episodes=3, steps=300, seed=0).run(700)
     assert np.array_equal(d.Q.values, Q.values)
+
+
+def all_classes(widget) -> set[str]:
+    """Every CSS class in a widget tree (what the browser's DOM gets from ``add_class``)."""
+    classes = set(widget._dom_classes)
+    for child in getattr(widget, "children", ()):
+        classes |= all_classes(child)
+    return classes
+
+
+#: The classes tests/browser locates the dashboard's parts by: renaming one breaks this test first.
+BROWSER_CLASSES = ("cl-dashboard", "cl-counter", "cl-robot", "cl-status", "cl-reward-editor", "cl-tabs",
+                   "cl-start", "cl-pause", "cl-step", "cl-learning", "cl-speed", "cl-epsilon", "cl-policy",
+                   "cl-move-up", "cl-move-down", "cl-move-left", "cl-move-right", "cl-environment",
+                   "cl-port", "cl-connect", "cl-disconnect", "cl-environment-status")
+
+
+def test_stable_css_classes_for_the_browser_tests(dashboards):
+    d = dashboards(cl.recorded_robot())
+    assert set(BROWSER_CLASSES) <= all_classes(d.widget)
+    assert "cl-dashboard" in d.widget._dom_classes and "cl-counter" in d.counter._dom_classes
+    assert "cl-robot" in d.robot_view._dom_classes and "cl-status" in d.status._dom_classes
+    assert "cl-reward-editor" in d.editor.widget._dom_classes
+    assert "cl-epsilon" in d.epsilon_slider._dom_classes and "cl-speed" in d.speed_slider._dom_classes
+    assert "cl-move-left" in d.move_buttons[A.LEFT]._dom_classes
+    assert "cl-port" in d.port_dropdown._dom_classes and "cl-connect" in d.connect_button._dom_classes
+    titles = [d.tabs.get_title(i) for i in range(len(d.tabs.children))]
+    assert titles == list(TABS)  # the browser tests pick tabs by their place in TABS
+
+
+def test_the_reward_plot_shows_real_step_numbers(dashboards):
+    """The plot keeps the last 2000 rewards; its title and x axis still count the real steps."""
+    d = dashboards(cl.recorded_robot(), seed=16)
+    d.run(2100)
+    texts = [t.text for t in ET.fromstring(d.reward_plot.value).iter(f"{{{NS['s']}}}text")]
+    assert any(t and "step 2100 ·" in t for t in texts), texts
+    assert "1801" in texts and "2100" in texts  # the 300 steps shown: 1801–2100, not 1701–2000
+    d.reset()
+    texts = [t.text for t in ET.fromstring(d.reward_plot.value).iter(f"{{{NS['s']}}}text")]
+    assert any(t and "step 0 ·" in t for t in texts)
+
+
+def test_the_initial_value_field_shows_the_given_q_tables(dashboards):
+    world = cl.recorded_robot()
+    d = dashboards(world, Q=cl.QTable(world, 7.0))
+    assert d.initial_field.value == 7.0
+    d.run(20)
+    d.reset()
+    assert np.all(d.Q.values == 7.0)
+    assert dashboards(world).initial_field.value == 0.0
+
+
+def test_the_stuck_hint_is_shown_under_the_speed_slider(dashboards):
+    d = dashboards()
+    assert "initial Q to 20" in d.hint.value and "Raise ε" in d.hint.value
+    assert d.hint in all_widgets(d.widget.children[1])
+
+
+def all_widgets(widget) -> list:
+    return [widget] + [w for child in getattr(widget, "children", ()) for w in all_widgets(child)]
+
+
+@pytest.mark.slow
+def test_the_defaults_give_a_good_first_run_on_the_simulator(dashboards):
+    """Press Start with the defaults: a forward gait within 200 steps (10 s at the default
+    speed) in most seeds, the best gait within 1200 steps (a minute) in about 9 of 10."""
+    forward = best = 0
+    seeds = range(40)
+    for seed in seeds:
+        d = dashboards(CrawlerSim(noise=1.0, seed=seed), seed=seed, name="first-run")
+        world = d.environments.model_world()
+        d.run(200)
+        forward += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step > 0
+        d.run(1000)
+        best += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step >= 5.0 - 1e-9
+    assert forward / len(seeds) >= 0.6 and best / len(seeds) >= 0.75, (forward, best)
+    assert LearningDashboard.__init__.__kwdefaults__["speed"] == 20  # 1200 steps = a minute

@@ -189,3 +189,15 @@ def test_a_crawler_sim_is_edited_as_its_reward_table():
 def test_an_svg_frame_is_small_and_quick_enough_to_redraw_often():
     editor = RewardEditor(cl.recorded_robot())
     assert len(editor.frame()) < 20_000
+
+
+def test_stable_css_classes_for_the_browser_tests():
+    editor = RewardEditor(cl.recorded_robot())
+    assert "cl-reward-editor" in editor.widget._dom_classes
+    assert "cl-grid-picture" in editor.picture._dom_classes
+    assert "cl-cell" in editor.cell_dropdown._dom_classes
+    assert "cl-reward-right" in editor.reward_fields[A.RIGHT]._dom_classes
+    picks = {b.description: b._dom_classes for b in editor.picker.children}
+    assert picks["B2"] == ("cl-pick", "cl-pick-B2")
+    editor.resize(2, 3)  # the picker is rebuilt: its buttons keep their classes
+    assert {b.description: b._dom_classes for b in editor.picker.children}["C1"] == ("cl-pick", "cl-pick-C1")

@@ -82,3 +82,10 @@ def test_play_ticks_sweep_and_reset_clears():
     stepper.reset_button.click()
     assert stepper.history == [] and not stepper.V.any() and stepper.Q is None
     assert repr(stepper) == "ValueIterationStepper(γ=0.5, 0 sweeps)"
+
+
+def test_stable_css_classes_for_the_browser_tests():
+    stepper = ValueIterationStepper(cl.recorded_robot())
+    assert "cl-vi-stepper" in stepper.widget._dom_classes
+    assert "cl-sweep" in stepper.sweep_button._dom_classes and "cl-play" in stepper.play._dom_classes
+    assert "cl-vi-status" in stepper.status._dom_classes

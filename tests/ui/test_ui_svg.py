@@ -1,5 +1,6 @@
 """The SVG pictures are strings: check that they show what they should."""
 
+import math
 import re
 import xml.etree.ElementTree as ET
 
@@ -223,3 +224,68 @@ def test_svg_module_needs_no_ipywidgets():
     code = ("import sys, crawlerlib.ui.svg as s, crawlerlib as cl; s.reward_table(cl.recorded_robot()); "
             "assert 'ipywidgets' not in sys.modules and 'matplotlib' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_reward_plot_counts_real_steps_when_it_holds_only_the_latest_rewards():
+    root = parse(svg.reward_plot(np.arange(2000.0), last=300, steps=33_927))
+    texts = [t.text or "" for t in root.iter(f"{{{NS['s']}}}text")]
+    assert any("step 33927 ·" in t for t in texts)
+    assert "33628" in texts and "33927" in texts  # the x axis: the last 300 real step numbers
+    with pytest.raises(ValueError, match="steps must be at least"):
+        svg.reward_plot([1.0, 2.0], steps=1)
+
+
+#: Character widths in em of DejaVu Sans, the widest of the usual sans-serif fonts.
+_EM = {"-": 0.37, ".": 0.32}
+
+
+def _extent(text: ET.Element, font: float) -> tuple[float, float, float, float]:
+    """The box (x0, y0, x1, y1) a number's text covers."""
+    x, y = float(text.get("x")), float(text.get("y"))
+    width = font * sum(_EM.get(ch, 0.64) for ch in text.text)
+    side = text.get("class", "")
+    x0 = x if "cl-left" in side else x - width if "cl-right" in side else x - width / 2
+    return x0, y - 0.73 * font, x0 + width, y
+
+
+def test_q_values_arrow_sits_in_the_middle_clear_of_the_four_numbers():
+    """Every cell's greedy arrow is on a disc at the cell's centre, and no number (up to four
+    characters, like -0.7 or -12) reaches into that disc or into another number."""
+    world = CrawlerSim().to_gridworld()
+    Q = cl.QTable(world)
+    rng = np.random.default_rng(0)
+    wide = [-0.7, -4.3, 12.0, -12.0, -100.0, 7.1, 45.0]  # the widest short numbers
+    Q.values[...] = np.where(world.valid, rng.choice(wide, Q.values.shape), 0)
+    text = svg.q_values(Q, world, gaits={"learned": cl.best_gait(world)})
+    root = parse(text)
+    font = float(root.find(".//s:g[@font-size]", NS).get("font-size"))
+    checked = 0
+    for group in root.findall(".//s:g[@data-cell]", NS):
+        badge = group.find("s:circle[@class='greedy-badge']", NS)
+        arrow = group.find("s:text[@class='greedy']", NS)
+        if arrow is None:
+            continue
+        cx, cy, r = (float(badge.get(k)) for k in ("cx", "cy", "r"))
+        assert float(arrow.get("x")) == pytest.approx(cx)
+        boxes = [_extent(t, font) for t in group.findall("s:text", NS) if t.get("class") != "greedy"
+                 and "cl-" in (t.get("class") or "")]
+        assert len(boxes) >= 2
+        for x0, y0, x1, y1 in boxes:
+            nearest_x, nearest_y = min(max(cx, x0), x1), min(max(cy, y0), y1)
+            assert math.hypot(nearest_x - cx, nearest_y - cy) > r, (group.get("data-cell"), x0, x1, r)
+        for i, a in enumerate(boxes):
+            for b in boxes[i + 1:]:
+                assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], group.get("data-cell")
+        checked += 1
+    assert checked >= 20
+    # the gait lines are drawn before (under) the numbers, so no line hides a number
+    assert text.index('class="gait"') < text.index('class="cl-up')
+
+
+def test_grid_numbers_have_a_halo_and_are_drawn_over_the_gaits():
+    world = cl.recorded_robot()
+    text = svg.reward_table(world, gaits={"best": cl.best_gait(world)})
+    assert "paint-order:stroke" in text
+    assert text.index('class="gait"') < text.index('class="cl-')
+    values = svg.state_values(np.zeros(25), world, gaits={"best": cl.best_gait(world)})
+    assert values.index('class="gait"') < values.index('class="value"')
