@@ -65,7 +65,6 @@ STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimisti
               "and press Reset.")
 KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
         "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
-_ERROR = '<span style="color:#c62828"><b>{}</b></span>'
 
 
 def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
@@ -407,7 +406,7 @@ class LearningDashboard:
             return None
 
     def _show_error(self, error: BaseException) -> None:
-        self.status.value = _ERROR.format(svg.escape(f"{type(error).__name__}: {error}"))
+        self.status.value = svg.error_html(f"{type(error).__name__}: {error}")
 
     def _say(self, message: str) -> None:
         self.status.value = svg.escape(message)
@@ -713,7 +712,7 @@ class LearningDashboard:
                 self.editor.observed[...] = False
                 self.editor.current = None
         except Exception as error:
-            self.environment_status.value = _ERROR.format(svg.escape(error))
+            self.environment_status.value = svg.error_html(error)
             self._sync(self.environment_buttons, self.environments.kind)
             self._update_enabled()
             self.redraw()

@@ -238,7 +238,7 @@ class RewardEditor:
         try:
             method(*args)
         except (ValueError, OSError) as error:
-            self.status.value = f'<span style="color:#c62828">{svg.escape(error)}</span>'
+            self.status.value = svg.error_html(error)
 
     def _on_dropdown(self, change) -> None:
         if not self._filling and change["new"] is not None and change["new"] != self.selected:

@@ -18,8 +18,6 @@ from crawlerlib.learning.planning import value_iteration_sweeps
 from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, _as_gridworld
 
-_ERROR = '<span style="color:#c62828">{}</span>'
-
 
 class ValueIterationStepper:
     """Step through value iteration on a grid world, one sweep per click.
@@ -103,7 +101,7 @@ class ValueIterationStepper:
             self.status.value = f"γ = {self.gamma:g}: V = 0 everywhere; press sweep"
         except ValueError as error:
             self._sweeps = self._next = None
-            self.status.value = _ERROR.format(svg.escape(error))
+            self.status.value = svg.error_html(error)
         self.redraw()
 
     def sweep(self) -> None:

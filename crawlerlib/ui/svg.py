@@ -47,6 +47,15 @@ def escape(text: object) -> str:
     return html.escape(str(text), quote=True)
 
 
+#: A red error line in a status widget (the apps' one error style).
+ERROR_HTML = '<span style="color:#c62828"><b>{}</b></span>'
+
+
+def error_html(message: object) -> str:
+    """``message`` as a red, escaped error line for an ``HTML`` status widget."""
+    return ERROR_HTML.format(escape(message))
+
+
 def number(value: float) -> str:
     """A short form of a number for a small cell: ``17``, ``-3.5``, ``120``, ``0.4``."""
     value = float(value)

@@ -289,3 +289,15 @@ def test_grid_numbers_have_a_halo_and_are_drawn_over_the_gaits():
     assert text.index('class="gait"') < text.index('class="cl-')
     values = svg.state_values(np.zeros(25), world, gaits={"best": cl.best_gait(world)})
     assert values.index('class="gait"') < values.index('class="value"')
+
+
+def test_the_apps_share_one_error_style():
+    """One error template (svg.ERROR_HTML), escaped; no app keeps its own copy."""
+    import crawlerlib.ui.dashboard as dashboard
+    import crawlerlib.ui.editor as editor
+    import crawlerlib.ui.stepper as stepper
+
+    assert svg.error_html("a < b") == svg.ERROR_HTML.format("a &lt; b")
+    for module in (dashboard, editor, stepper):
+        assert not hasattr(module, "_ERROR")
+        assert "c62828" not in open(module.__file__, encoding="utf-8").read()
