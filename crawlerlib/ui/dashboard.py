@@ -36,7 +36,8 @@ from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
 from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
-from crawlerlib.ui.editor import BestGaitCache, RewardEditor
+from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib.ui.editor import BestGaitCache, RewardEditor, check_q_table
 from crawlerlib.ui.environments import (
     BAUDRATES,
     KINDS,
@@ -53,6 +54,9 @@ from crawlerlib.worlds.gridworld import GridWorld
 POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer")
 ALGORITHMS = ("Q-learning", "SARSA", "Q(λ)", "SARSA(λ)", "Model-based")
 WITH_LAMBDA = ("Q(λ)", "SARSA(λ)")
+#: The sliders' ranges; the constructor refuses a start value outside them (a slider would clamp it).
+RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
+          "temperature": (0.01, 100.0), "lam": (0.0, 1.0)}
 #: Steps per second the speed slider offers; 0 means as fast as possible.
 SPEEDS = (("1", 1), ("2", 2), ("5", 5), ("10", 10), ("20", 20), ("50", 50), ("100", 100),
           ("1000", 1000), ("max", 0))
@@ -98,7 +102,8 @@ class LearningDashboard:
         Q: a QTable to go on learning (default: a new one with ``initial``).
         policy: one of :data:`POLICIES`.
         algorithm: one of :data:`ALGORITHMS`.
-        alpha, gamma, epsilon, temperature, lam: the starting values of the sliders.
+        alpha, gamma, epsilon, temperature, lam: the starting values of the sliders
+            (within their ranges, :data:`RANGES`; γ up to 0.999).
         initial: the Q-table's initial value (used again by *reset*; default 0, or the
             initial value of the ``Q`` given).
         steps: steps per episode; at its end the robot starts again in the start cell
@@ -138,8 +143,12 @@ class LearningDashboard:
                  temperature: float = 1.0, lam: float = 0.8, initial: float | None = None,
                  steps: int = 10_000, speed: float | None = 20, seed: int | None = None,
                  name: str = "LearningDashboard", virtual_options: dict | None = None) -> None:
-        self._close_previous(name)
         env = _default_env() if env is None else env
+        _check_arguments(env, Q, policy=policy, algorithm=algorithm, initial=initial, steps=steps,
+                         speed=speed, seed=seed,
+                         values=dict(alpha=alpha, gamma=gamma, epsilon=epsilon,
+                                     temperature=temperature, lam=lam))
+        self._close_previous(name)
         self.name = name
         self.lock = threading.RLock()
         self.environments = Environments(env, virtual_options=virtual_options)
@@ -230,10 +239,10 @@ class LearningDashboard:
         # Algorithm
         self.algorithm_dropdown = widgets.Dropdown(options=ALGORITHMS, value=algorithm,
                                                    description="algorithm")
-        self.alpha_slider = widgets.FloatSlider(value=alpha, min=0.01, max=1, step=0.01,
+        self.alpha_slider = widgets.FloatSlider(value=alpha, min=RANGES["alpha"][0], max=1, step=0.01,
                                                 description="α", **slider)
-        self.gamma_slider = widgets.FloatSlider(value=gamma, min=0, max=0.99, step=0.01,
-                                                description="γ", **slider)
+        self.gamma_slider = widgets.FloatSlider(value=gamma, min=0, max=RANGES["gamma"][1], step=0.001,
+                                                description="γ", readout_format=".3f", **slider)
         self.lambda_slider = widgets.FloatSlider(value=lam, min=0, max=1, step=0.01,
                                                  description="λ", **slider)
         self.initial_field = widgets.FloatText(value=initial, description="initial Q",
@@ -782,6 +791,26 @@ class LearningDashboard:
         waiting = (f" · {policy.waiting} moves queued" if isinstance(policy, HumanTrainer) else "")
         return (f"<b>step {experiment.total_steps}</b> · episode {experiment.episode + 1}, "
                 f"step {experiment.step_in_episode} · {rate:.0f} steps/s{epsilon}{waiting}")
+
+
+def _check_arguments(env, Q, *, policy, algorithm, initial, steps, speed, seed, values) -> None:
+    """Refuse a wrong constructor argument before any widget is built (a slider would clamp it)."""
+    if not all(hasattr(env, name) for name in ("rows", "cols", "valid", "reset", "step")):
+        raise ValueError("env must be an environment to learn in, such as cl.CrawlerSim() or "
+                         f"cl.GridWorld(5, 5), got {env!r}")
+    check_choice("policy", policy, POLICIES)
+    check_choice("algorithm", algorithm, ALGORITHMS)
+    for name, value in values.items():
+        check_number(name, value, *RANGES[name])
+    if Q is not None:
+        check_q_table(Q, env)
+    if initial is not None:
+        check_number("initial", initial)
+    check_int("steps", steps, 1, 10**7)
+    if speed is not None:
+        check_number("speed", speed, 0, 1000)
+    if seed is not None:
+        check_int("seed", seed, 0)
 
 
 def _nearest_speed(speed: float | None) -> int:

@@ -22,7 +22,9 @@ import threading
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import best_gait, greedy_cycle
+from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
 from crawlerlib.ui.runner import Throttle
 from crawlerlib.worlds.actions import N_ACTIONS, Action
@@ -44,6 +46,15 @@ def _as_gridworld(world) -> GridWorld:
     if hasattr(world, "to_gridworld"):
         return world.to_gridworld()
     raise ValueError(f"world must be a GridWorld or an environment with to_gridworld(), got {world!r}")
+
+
+def check_q_table(Q, world) -> None:
+    """Refuse ``Q`` unless it is a QTable for a grid of ``world``'s size."""
+    if not isinstance(Q, QTable):
+        raise ValueError(f"Q must be a QTable (e.g. cl.QTable(env)), got {type(Q).__name__}")
+    if (Q.rows, Q.cols) != (world.rows, world.cols):
+        raise ValueError(f"Q is for a {Q.rows} × {Q.cols} world, this world is "
+                         f"{world.rows} × {world.cols}: make it with cl.QTable(env) for this env")
 
 
 class BestGaitCache:
@@ -95,6 +106,10 @@ class RewardEditor:
     def __init__(self, world=None, *, Q=None, live: bool = False, cell: float | None = None,
                  editing: bool = True) -> None:
         self.world = _as_gridworld(world)
+        if Q is not None:
+            check_q_table(Q, self.world)
+        if cell is not None:
+            check_number("cell", cell, 0, low_open=True)
         self.Q = Q
         self.cell = cell
         self.live = bool(live)
@@ -362,9 +377,7 @@ class RewardEditor:
 
     def show_q(self, Q, view: bool = True) -> None:
         """Show the Q-values of ``Q`` (a QTable for this world's size) in the Q-values tab."""
-        if (Q.rows, Q.cols) != (self.world.rows, self.world.cols):
-            raise ValueError(f"Q is for a {Q.rows} × {Q.cols} world, the editor's is "
-                             f"{self.world.rows} × {self.world.cols}")
+        check_q_table(Q, self.world)
         self.Q = Q
         if view:
             self.view_buttons.value = "q"

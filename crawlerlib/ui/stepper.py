@@ -13,6 +13,7 @@ from __future__ import annotations
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.planning import value_iteration_sweeps
 from crawlerlib.ui import svg
@@ -41,6 +42,9 @@ class ValueIterationStepper:
 
     def __init__(self, world, gamma: float = 0.9, *, cell: float | None = None) -> None:
         self.world = _as_gridworld(world)
+        gamma = check_number("gamma", gamma, 0, 1)  # before the slider, which would clamp it
+        if cell is not None:
+            check_number("cell", cell, 0, low_open=True)
         self.cell = cell
         self._best = BestGaitCache()
         self._ticking = False

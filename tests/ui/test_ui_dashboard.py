@@ -442,3 +442,39 @@ def test_the_defaults_give_a_good_first_run_on_the_simulator(dashboards):
         best += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step >= 5.0 - 1e-9
     assert forward / len(seeds) >= 0.6 and best / len(seeds) >= 0.75, (forward, best)
     assert LearningDashboard.__init__.__kwdefaults__["speed"] == 20  # 1200 steps = a minute
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"policy": "x"}, "policy must be one of 'ε-greedy', 'Softmax', 'Greedy', 'Human trainer', got 'x'"),
+    ({"algorithm": "TD"}, "algorithm must be one of .*got 'TD'"),
+    ({"gamma": 1.5}, "gamma must be between 0 and 0.999, got 1.5"),
+    ({"alpha": 0}, "alpha must be between 0.01 and 1, got 0"),
+    ({"epsilon": 1.5}, "epsilon must be between 0 and 1, got 1.5"),
+    ({"temperature": 0}, "temperature must be between 0.01 and 100, got 0"),
+    ({"lam": -0.1}, "lam must be between 0 and 1, got -0.1"),
+    ({"steps": 0}, "steps must be between 1 and 1e\\+07, got 0"),
+    ({"speed": -5}, "speed must be between 0 and 1000, got -5"),
+    ({"Q": "table"}, "Q must be a QTable"),
+])
+def test_a_wrong_argument_is_refused_with_its_name_and_range(dashboards, options, message):
+    with pytest.raises(ValueError, match=message):
+        dashboards(CrawlerSim(), **options)
+
+
+def test_a_wrong_environment_or_q_table_size_is_refused(dashboards):
+    with pytest.raises(ValueError, match="env must be an environment .* got 'x'"):
+        dashboards("x")
+    with pytest.raises(ValueError, match="Q is for a 2 × 2 world, this world is 5 × 5"):
+        dashboards(CrawlerSim(), Q=cl.QTable(cl.GridWorld(2, 2)))
+
+
+def test_a_refused_argument_leaves_the_previous_dashboard_open(dashboards):
+    first = dashboards(CrawlerSim(), name="kept")
+    with pytest.raises(ValueError):
+        dashboards(CrawlerSim(), name="kept", policy="x")
+    assert not first._closed
+
+
+def test_gamma_up_to_0_999_is_kept_not_clamped(dashboards):
+    d = dashboards(CrawlerSim(), gamma=0.995)
+    assert d.gamma_slider.value == 0.995 and d.learner.gamma == 0.995

@@ -201,3 +201,11 @@ def test_stable_css_classes_for_the_browser_tests():
     assert picks["B2"] == ("cl-pick", "cl-pick-B2")
     editor.resize(2, 3)  # the picker is rebuilt: its buttons keep their classes
     assert {b.description: b._dom_classes for b in editor.picker.children}["C1"] == ("cl-pick", "cl-pick-C1")
+
+
+def test_a_q_table_of_another_size_is_refused_when_the_editor_is_made():
+    small = cl.QTable(cl.GridWorld(2, 2))
+    with pytest.raises(ValueError, match="Q is for a 2 × 2 world, this world is 5 × 5"):
+        RewardEditor(CrawlerSim(), Q=small)
+    with pytest.raises(ValueError, match="Q must be a QTable"):
+        RewardEditor(CrawlerSim(), Q=np.zeros((25, 4)))

@@ -3,6 +3,7 @@
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import pytest
 
 import crawlerlib as cl
 from crawlerlib.ui.stepper import ValueIterationStepper
@@ -89,3 +90,10 @@ def test_stable_css_classes_for_the_browser_tests():
     assert "cl-vi-stepper" in stepper.widget._dom_classes
     assert "cl-sweep" in stepper.sweep_button._dom_classes and "cl-play" in stepper.play._dom_classes
     assert "cl-vi-status" in stepper.status._dom_classes
+
+
+@pytest.mark.parametrize("gamma, allowed", [(2, "between 0 and 1, got 2"), (-3, "between 0 and 1, got -3"),
+                                            ("0.9", "a number")])
+def test_a_wrong_gamma_is_refused_before_the_slider_clamps_it(gamma, allowed):
+    with pytest.raises(ValueError, match=f"gamma must be {allowed}"):
+        ValueIterationStepper(cl.recorded_robot(), gamma=gamma)
