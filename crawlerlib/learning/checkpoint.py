@@ -10,6 +10,14 @@ failed is lost. :func:`resume_qtable` picks the saved table up again::
     checkpoint = cl.Checkpoint(Q, "robot_q.npz", every=10)
     checkpoint.run(experiment)                        # saves every 10 steps and at the end
 
+A :class:`~crawlerlib.learning.model_based.ModelBasedLearner` has learned a
+model too; give it to the checkpoint and it saves the model next to the table
+(``robot_q.model.npz``), and :func:`resume_model_based` picks both up::
+
+    Q = cl.resume_qtable("robot_q.npz", robot)
+    learner = resume_model_based("robot_q.model.npz", Q, gamma=0.9)
+    checkpoint = cl.Checkpoint(Q, "robot_q.npz", every=10, learner=learner)
+
 Files are written atomically (:meth:`QTable.save`): a crash during a save
 leaves the previous checkpoint intact, never half a file.
 """
@@ -20,6 +28,7 @@ import os
 from pathlib import Path
 
 from crawlerlib._validate import check_int
+from crawlerlib.learning.model_based import ModelBasedLearner
 from crawlerlib.learning.qtable import QTable
 
 
@@ -30,6 +39,11 @@ class Checkpoint:
         Q: the table being learned.
         path: the ``.npz`` file to write (overwritten each time).
         every: save after this many steps (≥ 1).
+        learner: optionally a learner with ``save_model(path)`` (the
+            :class:`~crawlerlib.learning.model_based.ModelBasedLearner`): its
+            learned model is saved at the same times.
+        model_path: where the model goes (default: ``path`` with the suffix
+            ``.model.npz``, e.g. ``robot_q.model.npz``).
 
     Use it as an experiment's step observer *and* around the run, so the last
     steps are saved even when the run fails::
@@ -41,11 +55,17 @@ class Checkpoint:
     or simply ``checkpoint.run(experiment)``, which does both.
     """
 
-    def __init__(self, Q: QTable, path: str | os.PathLike, every: int = 10) -> None:
+    def __init__(self, Q: QTable, path: str | os.PathLike, every: int = 10, learner=None,
+                 model_path: str | os.PathLike | None = None) -> None:
         if not callable(getattr(Q, "save", None)):
             raise ValueError(f"Q must be a QTable (something with save(path)), got {Q!r}")
+        if learner is not None and not callable(getattr(learner, "save_model", None)):
+            raise ValueError("learner must be one that learns a model (something with "
+                             f"save_model(path), like cl.ModelBasedLearner), got {learner!r}")
         self.Q = Q
         self.path = Path(path)
+        self.learner = learner
+        self.model_path = Path(model_path) if model_path is not None else model_path_for(self.path)
         self.every = check_int("every", every, 1)
         self.steps = 0
         self.saved_at: int | None = None
@@ -58,7 +78,9 @@ class Checkpoint:
             self.save()
 
     def save(self) -> Path:
-        """Write the table now (atomically)."""
+        """Write the table (and the learner's model, if any) now, atomically."""
+        if self.learner is not None:
+            self.learner.save_model(self.model_path)
         path = self.Q.save(self.path)
         self.saved_at = self.steps
         self.saves += 1
@@ -97,3 +119,21 @@ def resume_qtable(path: str | os.PathLike, env, initial: float = 0.0) -> QTable:
     if Path(path).exists():
         return QTable.load(path, env)
     return QTable(env, initial)
+
+
+def model_path_for(path: str | os.PathLike) -> Path:
+    """Where a checkpoint saves the model that goes with the Q-table at ``path``."""
+    path = Path(path)
+    return path.with_name(f"{path.name.removesuffix('.npz')}.model.npz")
+
+
+def resume_model_based(path: str | os.PathLike, Q: QTable, **kwargs) -> ModelBasedLearner:
+    """A :class:`~crawlerlib.learning.model_based.ModelBasedLearner` on ``Q`` that knows
+    the model saved at ``path`` if there is one, else a new one (``kwargs`` as for it).
+
+    Raises:
+        ModelFileError: the file exists but is damaged or for another world.
+    """
+    if Path(path).exists():
+        return ModelBasedLearner.load_model(path, Q, **kwargs)
+    return ModelBasedLearner(Q, **kwargs)

@@ -8,22 +8,43 @@ iteration. A move seen once is known, so on the deterministic robot this
 learns from far fewer steps than Q-learning, at the price of planning (cheap
 for 25 cells; each plan starts from the previous one's values).
 
-Moves never tried have no model yet. By default they keep the Q-table's
-initial value; ``optimistic=v`` values them at ``v`` instead: a high ``v`` makes
-the greedy policy go and try them ("optimism in the face of uncertainty").
-Technically an untried move leads to an imaginary end state with reward
-``v``, so value iteration gives it exactly ``Q = v``.
+Moves never tried have no model yet. By default they keep the value the
+Q-table gave them — a table loaded from a file or learned in the simulator goes
+on guiding the plan until the robot has tried those moves, and a fresh table
+gives its initial value. ``optimistic=v`` values them at ``v`` instead: a high
+``v`` makes the greedy policy go and try them ("optimism in the face of
+uncertainty"). Technically an untried move leads to an imaginary end state
+with that value as its reward, so value iteration gives it exactly that ``Q``.
+
+The learned model saves to a small versioned ``.npz`` file (no pickle, written
+atomically) next to the Q-table: :meth:`ModelBasedLearner.save_model` and
+:meth:`ModelBasedLearner.load_model`; :class:`~crawlerlib.learning.checkpoint.Checkpoint`
+saves both when given the learner.
 """
 
 from __future__ import annotations
 
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+
 import numpy as np
 
+from crawlerlib._files import atomic_write_bytes, header_problem
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.agent import Transition
 from crawlerlib.learning.planning import value_iteration_sweeps
 from crawlerlib.worlds.actions import N_ACTIONS
 from crawlerlib.worlds.model import TabularModel
+
+FORMAT = "crawlerlib.model"
+VERSION = 1
+
+
+class ModelFileError(ValueError):
+    """A learned-model file that is corrupt, of another format, or for another world."""
 
 
 class ModelBasedLearner:
@@ -35,8 +56,9 @@ class ModelBasedLearner:
     Args:
         Q: the :class:`~crawlerlib.learning.qtable.QTable` to plan into.
         gamma: the discount factor, in [0, 1).
-        optimistic: the value of moves never tried (``None``: the table's
-            initial value).
+        optimistic: the value of moves never tried (``None``: the value the
+            Q-table gave them — when the learner was made, or when someone
+            else wrote it into the table later, e.g. by loading a file).
         theta: plan until no state value changes by more than this.
         max_sweeps: at most this many value-iteration sweeps per step.
 
@@ -45,6 +67,7 @@ class ModelBasedLearner:
         mean_reward: ``(S, 4)`` the mean reward seen for each move.
         counts: ``(S, 4, S)`` how often each move led to each next cell.
         terminal: ``(S,)`` cells seen to end an episode.
+        prior: ``(S, 4)`` the Q-table's own values, used for moves never tried.
     """
 
     needs_next_action = False
@@ -61,6 +84,8 @@ class ModelBasedLearner:
         self.mean_reward = np.zeros((n, N_ACTIONS))
         self.counts = np.zeros((n, N_ACTIONS, n))
         self.terminal = np.zeros(n, dtype=bool)
+        self.prior = np.array(Q.values, dtype=float)
+        self._written = self.prior.copy()  # what the table held after our last plan
         self._V = np.zeros(n + 1)  # the last plan's values (+ the imaginary end state)
         self.sweeps = 0  # sweeps used by the last plan
 
@@ -105,7 +130,8 @@ class ModelBasedLearner:
         probs[:n, :, :n] = self.counts / np.maximum(self.visits, 1)[:, :, None]
         probs[:n, :, n] = ~tried
         probs[n, :, n] = 1.0
-        unknown = self.Q.initial if self.optimistic is None else self.optimistic
+        self._adopt_outside_values()
+        unknown = self.prior if self.optimistic is None else self.optimistic
         rewards = np.zeros((n + 1, N_ACTIONS))
         rewards[:n] = np.where(tried, self.mean_reward, unknown)
         valid = np.zeros((n + 1, N_ACTIONS), dtype=bool)
@@ -123,6 +149,91 @@ class ModelBasedLearner:
         self._V, self.sweeps = sweep.V, sweep.index
         n = self.Q.n_states
         self.Q.values[self.Q.valid] = sweep.Q[:n][self.Q.valid]
+        self._written = self.Q.values.copy()
+
+    def _adopt_outside_values(self) -> None:
+        """Values someone else wrote into the table since our last plan (a loaded
+        file, a hand edit, a reset) become the values of the moves not tried yet."""
+        changed = self.Q.values != self._written
+        if changed.any():
+            self.prior[changed] = self.Q.values[changed]
+            self._written = self.Q.values.copy()
+
+    # --- files ----------------------------------------------------------------------------
+
+    def save_model(self, path: str | os.PathLike) -> Path:
+        """Write the learned model (visits, mean rewards, transition counts, end cells)
+        to ``path`` (``.npz``), atomically. Save the Q-table next to it."""
+        header = {"format": FORMAT, "version": VERSION, "rows": self.Q.rows, "cols": self.Q.cols}
+        buffer = io.BytesIO()
+        np.savez(buffer, header=np.array(json.dumps(header)), visits=self.visits,
+                 mean_reward=self.mean_reward, counts=self.counts, terminal=self.terminal)
+        return atomic_write_bytes(path, buffer.getvalue())
+
+    @classmethod
+    def load_model(cls, path: str | os.PathLike, Q, **kwargs) -> ModelBasedLearner:
+        """A learner on ``Q`` that knows the model saved at ``path``, with a fresh plan in ``Q``.
+
+        Pass the Q-table saved with the model (:func:`~crawlerlib.learning.checkpoint.resume_qtable`):
+        its values are used for the moves the model has not tried.
+
+        Args:
+            path: a file written by :meth:`save_model`.
+            Q: the table to plan into (a world of the same size and walls).
+            **kwargs: ``gamma``, ``optimistic``, ... as for the constructor.
+
+        Raises:
+            FileNotFoundError: no such file.
+            ModelFileError: the file is corrupt, not a model, of a newer version,
+                or for a world of another size or with other walls/limits.
+        """
+        learner = cls(Q, **kwargs)
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                header = json.loads(str(data["header"]))
+                arrays = {key: np.array(data[key]) for key in
+                          ("visits", "mean_reward", "counts", "terminal")}
+        except FileNotFoundError:
+            raise
+        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError):
+            raise ModelFileError(f"{path} is not a crawlerlib model file "
+                                 "(save one with learner.save_model(path))") from None
+        problem = header_problem(header, FORMAT, VERSION, "model")
+        if problem:
+            raise ModelFileError(f"{path}: {problem}")
+        if (header.get("rows"), header.get("cols")) != (Q.rows, Q.cols):
+            raise ModelFileError(f"{path} holds a model of a {header.get('rows')} × {header.get('cols')} "
+                                 f"world, but this Q-table is {Q.rows} × {Q.cols}")
+        problem = _model_problem(arrays, Q)
+        if problem:
+            raise ModelFileError(f"{path} {problem}")
+        learner.visits = arrays["visits"].astype(np.int64)
+        learner.mean_reward = arrays["mean_reward"].astype(float)
+        learner.counts = arrays["counts"].astype(float)
+        learner.terminal = arrays["terminal"].astype(bool)
+        learner.plan()
+        return learner
 
     def __repr__(self) -> str:
         return f"ModelBasedLearner(gamma={self.gamma:g}, optimistic={self.optimistic!r})"
+
+
+def _model_problem(arrays: dict, Q) -> str | None:
+    """What is wrong with a loaded model's arrays for the table ``Q``, or ``None``."""
+    n = Q.n_states
+    shapes = {"visits": (n, N_ACTIONS), "mean_reward": (n, N_ACTIONS), "counts": (n, N_ACTIONS, n),
+              "terminal": (n,)}
+    for key, shape in shapes.items():
+        if arrays[key].shape != shape or arrays[key].dtype.kind not in "biuf":
+            return f"is damaged: its {key} array does not fit a {Q.rows} × {Q.cols} world"
+    visits, counts = arrays["visits"], arrays["counts"]
+    if not all(np.all(np.isfinite(arrays[key])) for key in ("visits", "mean_reward", "counts")):
+        return "is damaged: it holds values that are not finite"
+    if np.any(visits < 0) or np.any(counts < 0) or np.any(visits != np.round(visits)):
+        return "is damaged: its counts are not whole numbers ≥ 0"
+    if not np.array_equal(counts.sum(axis=2), visits):
+        return "is damaged: its transition counts do not add up to its visits"
+    if np.any(visits[~np.asarray(Q.valid, dtype=bool)] > 0):
+        return "is for a world with other walls/limits: it has tried moves this world does not allow"
+    return None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.learning.checkpoint import Checkpoint, resume_qtable
+from crawlerlib.learning.checkpoint import Checkpoint, model_path_for, resume_model_based, resume_qtable
 
 
 class FailingWorld(cl.GridWorld):
@@ -79,3 +79,30 @@ def test_a_clean_run_ends_saved_and_bad_arguments_are_named(tmp_path):
         Checkpoint(Q, tmp_path / "q.npz", every=0)
     with pytest.raises(ValueError, match="Q must be a QTable"):
         Checkpoint(np.zeros((25, 4)), tmp_path / "q.npz")
+    with pytest.raises(ValueError, match="learner must be one that learns a model"):
+        Checkpoint(Q, tmp_path / "q.npz", learner=cl.QLearning(Q, alpha=0.5, gamma=0.9))
+
+
+def _model_based_experiment(env, Q, learner, steps, seed=0):
+    agent = cl.Agent(cl.EpsilonGreedy(Q, 0.0, seed=seed))
+    agent.add_observer(learner)
+    return cl.Experiment(agent, env, steps=steps, seed=seed)
+
+
+def test_a_model_based_run_saves_its_model_and_resumes_with_it(tmp_path):
+    path = tmp_path / "robot_q.npz"
+    assert model_path_for(path) == tmp_path / "robot_q.model.npz"
+    env = FailingWorld(fail_at=61)
+    Q = resume_qtable(path, env)
+    learner = resume_model_based(model_path_for(path), Q, gamma=0.9, optimistic=200.0)  # none yet: new
+    assert learner.visits.sum() == 0
+    checkpoint = Checkpoint(Q, path, every=25, learner=learner)
+    with pytest.raises(ConnectionError):
+        checkpoint.run(_model_based_experiment(env, Q, learner, steps=200))
+    assert checkpoint.saved_at == 60 and (tmp_path / "robot_q.model.npz").exists()
+    Q2 = resume_qtable(path, env)
+    again = resume_model_based(model_path_for(path), Q2, gamma=0.9, optimistic=200.0)
+    assert np.array_equal(again.visits, learner.visits) and again.visits.sum() == 60
+    assert np.array_equal(again.counts, learner.counts)
+    assert np.allclose(Q2.values, Q.values, atol=1e-4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot_q.model.npz", "robot_q.npz"]

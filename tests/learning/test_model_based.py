@@ -175,3 +175,121 @@ def test_repr_and_observer_contract():
     assert learner.needs_next_action is False
     learner.begin_episode()
     cl.Agent(cl.RandomPolicy()).add_observer(learner)
+
+
+# --- what the table held before is not lost -------------------------------------------------
+
+def _gait_table(world, value=5.0):
+    """A table that walks the recorded robot's best gait A3 → B3 → B4 → A4 (as if loaded)."""
+    Q = cl.QTable(world)
+    for cell, action in (("A3", RIGHT), ("B3", DOWN), ("B4", LEFT), ("A4", UP)):
+        Q[world.state_index(cell), action] = value / (1 - 0.9)
+    return Q
+
+
+def test_a_given_table_keeps_guiding_the_untried_moves():
+    world = cl.recorded_robot()
+    Q = _gait_table(world)
+    before = Q.values.copy()
+    learner = ModelBasedLearner(Q, gamma=0.9)
+    learner.observe(t(world.state_index("A3"), RIGHT, 6.0, world.state_index("B3")))
+    untried = learner.visits == 0
+    assert np.array_equal(Q.values[untried & world.valid], before[untried & world.valid])
+    assert Q.max_value(world.state_index("B3")) == pytest.approx(50.0)
+    assert Q[world.state_index("A3"), RIGHT] == pytest.approx(6.0 + 0.9 * 50.0)
+
+
+def test_a_table_loaded_into_q_after_the_learner_was_made_is_used(tmp_path):
+    world = cl.recorded_robot()
+    Q = cl.QTable(world)
+    learner = ModelBasedLearner(Q, gamma=0.9)
+    learner.observe(t(0, DOWN, 1.0, 5))  # something learned before the load
+    _gait_table(world).save(tmp_path / "q.npz")
+    Q.values[...] = cl.QTable.load(tmp_path / "q.npz", world).values  # the dashboard's "Load Q"
+    learner.observe(t(world.state_index("A3"), RIGHT, 6.0, world.state_index("B3")))
+    assert Q.max_value(world.state_index("B3")) == pytest.approx(50.0)
+    assert Q.greedy_actions()[world.state_index("B4")] == LEFT
+
+
+def test_a_resumed_gait_survives_steps_of_model_based_learning(tmp_path):
+    world = cl.recorded_robot()
+    world.set_start("A3")
+    _gait_table(world).save(tmp_path / "q.npz")
+    Q = cl.resume_qtable(tmp_path / "q.npz", world)
+    agent = cl.Agent(cl.Greedy(Q, seed=0))
+    agent.add_observer(ModelBasedLearner(Q, gamma=0.9))
+    cl.Experiment(agent, world, steps=40, seed=0).run()
+    assert cl.greedy_cycle(Q, world, start="A3").cells == cl.best_gait(world).cells
+
+
+# --- the model's file -------------------------------------------------------------------------
+
+def _learned(world, steps=150, seed=1):
+    Q = cl.QTable(world)
+    learner = ModelBasedLearner(Q, gamma=0.9, optimistic=200.0)
+    agent = cl.Agent(cl.EpsilonGreedy(Q, 0.2, seed=seed))
+    agent.add_observer(learner)
+    cl.Experiment(agent, world, steps=steps, seed=seed).run()
+    return Q, learner
+
+
+def test_the_model_saves_and_loads(tmp_path):
+    world = cl.recorded_robot()
+    Q, learner = _learned(world)
+    Q.save(tmp_path / "q.npz")
+    learner.save_model(tmp_path / "m.npz")
+    Q2 = cl.QTable.load(tmp_path / "q.npz", world)
+    loaded = ModelBasedLearner.load_model(tmp_path / "m.npz", Q2, gamma=0.9)
+    for key in ("visits", "mean_reward", "counts", "terminal"):
+        assert np.array_equal(getattr(loaded, key), getattr(learner, key)), key
+    assert np.allclose(Q2.values, Q.values, atol=1e-4)
+    # a fresh table learns the model's knowledge at once
+    fresh = cl.QTable(world)
+    ModelBasedLearner.load_model(tmp_path / "m.npz", fresh, gamma=0.9)
+    tried = learner.visits > 0
+    assert np.any(fresh.values[tried] != 0.0)
+
+
+def _bad_model(path, learner, **changes):
+    arrays = {"visits": learner.visits, "mean_reward": learner.mean_reward,
+              "counts": learner.counts, "terminal": learner.terminal}
+    header = {"format": "crawlerlib.model", "version": 1, "rows": 5, "cols": 5}
+    header.update(changes.pop("header", {}))
+    arrays.update(changes)
+    import json
+    np.savez(path, header=np.array(json.dumps(header)), **arrays)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"header": {"format": "x"}}, "not a crawlerlib model file"),
+    ({"header": {"version": 2}}, "model format version 2"),
+    ({"header": {"rows": 4}}, "model of a 4 × 5 world"),
+    ({"visits": np.zeros((25, 3))}, "visits array does not fit"),
+    ({"mean_reward": np.full((25, 4), np.nan)}, "not finite"),
+    ({"visits": np.full((25, 4), -1)}, "whole numbers"),
+    ({"counts": np.zeros((25, 4, 25))}, "do not add up"),
+])
+def test_a_damaged_model_file_is_refused(tmp_path, change, message):
+    _, learner = _learned(cl.recorded_robot())
+    path = tmp_path / "m.npz"
+    _bad_model(path, learner, **change)
+    with pytest.raises(cl.learning.model_based.ModelFileError, match=message):
+        ModelBasedLearner.load_model(path, cl.QTable(cl.recorded_robot()))
+
+
+def test_a_model_for_other_walls_or_a_corrupt_file_is_refused(tmp_path):
+    world = cl.recorded_robot()
+    _, learner = _learned(world)
+    learner.save_model(tmp_path / "m.npz")
+    walled = cl.QTable(world)
+    walled.valid = walled.valid.copy()
+    walled.valid[learner.visits > 0] = False
+    from crawlerlib.learning.model_based import ModelFileError
+    with pytest.raises(ModelFileError, match="other walls/limits"):
+        ModelBasedLearner.load_model(tmp_path / "m.npz", walled)
+    (tmp_path / "junk.npz").write_bytes(b"\x00\xffnot a zip")
+    with pytest.raises(ModelFileError, match=r"not a crawlerlib model file \(save one with") as info:
+        ModelBasedLearner.load_model(tmp_path / "junk.npz", cl.QTable(world))
+    assert "pickle" not in str(info.value)
+    with pytest.raises(FileNotFoundError):
+        ModelBasedLearner.load_model(tmp_path / "missing.npz", cl.QTable(world))
