@@ -14,6 +14,7 @@ import json
 import os
 import zipfile
 from itertools import compress
+from numbers import Integral
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from crawlerlib.worlds.actions import N_ACTIONS
 
 FORMAT = "crawlerlib.qtable"
 VERSION = 1
+NOT_A_TABLE = "{path} is not a crawlerlib Q-table file (save one with Q.save(path))"
 
 
 class QTableFileError(ValueError):
@@ -41,9 +43,8 @@ class QTable:
     """
 
     def __init__(self, env, initial: float = 0.0) -> None:
-        self.rows, self.cols = int(env.rows), int(env.cols)
+        self.rows, self.cols, self.valid = _grid_of(env)
         self.n_states = self.rows * self.cols
-        self.valid = np.array(env.valid, dtype=bool).reshape(self.n_states, N_ACTIONS)
         self.initial = check_number("initial", initial)
         self.values = np.full((self.n_states, N_ACTIONS), self.initial)
 
@@ -102,7 +103,8 @@ class QTable:
 
         Args:
             path: the file.
-            env: if given, the table must be for a world of the same shape.
+            env: if given, the table must be for a world of the same shape,
+                walls and limits (the same possible moves).
 
         Raises:
             FileNotFoundError: no such file.
@@ -117,14 +119,16 @@ class QTable:
                 valid = np.array(data["valid"], dtype=bool)
         except FileNotFoundError:
             raise
-        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError) as error:
-            # TypeError: a plain .npy file loads as one array, not as a table's archive
-            raise QTableFileError(f"{path} is not a readable Q-table file ({error})") from None
+        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError):
+            # TypeError: a plain .npy file loads as one array, not as a table's archive.
+            # numpy's own text is not shown: it can tell a student to allow pickle.
+            raise QTableFileError(NOT_A_TABLE.format(path=path)) from None
         problem = header_problem(header, FORMAT, VERSION, "Q-table")
         if problem:
             raise QTableFileError(f"{path}: {problem}")
         rows, cols = header.get("rows"), header.get("cols")
-        shape = (rows * cols, N_ACTIONS) if isinstance(rows, int) and isinstance(cols, int) else None
+        sizes_ok = all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in (rows, cols))
+        shape = (rows * cols, N_ACTIONS) if sizes_ok else None
         if shape is None or values.shape != shape or valid.shape != shape:
             raise QTableFileError(f"{path} is damaged: its arrays do not match its {rows} × {cols} grid")
         if not np.all(np.isfinite(values)):
@@ -132,6 +136,9 @@ class QTable:
         if env is not None and (env.rows, env.cols) != (rows, cols):
             raise QTableFileError(f"{path} holds a Q-table for a {rows} × {cols} world, "
                                   f"but this environment is {env.rows} × {env.cols}")
+        if env is not None and not np.array_equal(_grid_of(env)[2], valid):
+            raise QTableFileError(f"{path} holds a Q-table for a world with other walls/limits "
+                                  "(other moves are possible), not for this environment")
         initial = header.get("initial", 0.0)
         if isinstance(initial, bool) or not isinstance(initial, (int, float)) or not np.isfinite(initial):
             raise QTableFileError(f"{path} is damaged: its initial value {initial!r} is not a number")
@@ -143,3 +150,17 @@ class QTable:
 
     def __repr__(self) -> str:
         return f"QTable({self.rows} × {self.cols}, initial={self.initial:g})"
+
+
+def _grid_of(env) -> tuple[int, int, np.ndarray]:
+    """``rows, cols, valid`` of an environment, or a ValueError that says what one is."""
+    try:
+        rows, cols = env.rows, env.cols
+        ok = all(isinstance(n, Integral) and not isinstance(n, bool) and n >= 1 for n in (rows, cols))
+        valid = np.array(env.valid, dtype=bool).reshape(int(rows) * int(cols), N_ACTIONS) if ok else None
+    except (AttributeError, TypeError, ValueError):
+        valid = None
+    if valid is None:
+        raise ValueError("env must be an environment with rows, cols and valid moves, "
+                         f"like cl.CrawlerSim(); got {env!r}")
+    return int(rows), int(cols), valid

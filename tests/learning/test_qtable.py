@@ -117,7 +117,7 @@ def test_missing_file_is_file_not_found(tmp_path):
 def test_truncated_file(tmp_path, table):
     path = table.save(tmp_path / "q.npz")
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(cl.QTableFileError, match="not a readable Q-table file"):
+    with pytest.raises(cl.QTableFileError, match=r"not a crawlerlib Q-table file \(save one with Q.save\(path\)\)"):
         cl.QTable.load(path)
 
 
@@ -139,11 +139,13 @@ def test_a_plain_npy_file_is_not_a_table(tmp_path):
 @pytest.mark.parametrize("header, message", [
     (good_header(format="something.else"), "not a crawlerlib Q-table file"),
     ([1, 2, 3], "not a crawlerlib Q-table file"),
-    ("{not json", "not a readable Q-table file"),
+    ("{not json", "not a crawlerlib Q-table file"),
     (good_header(version=2), "format version 2"),
     (good_header(version="1"), "format version '1'"),
     (good_header(rows=4), "do not match its 4 × 4 grid"),
     (good_header(rows="3"), "do not match"),
+    (good_header(rows=0, cols=0), "do not match"),
+    (good_header(rows=True), "do not match"),
     (good_header(initial="zero"), "initial value 'zero' is not a number"),
     (good_header(initial=None), "initial value None is not a number"),
 ])
@@ -156,7 +158,7 @@ def test_bad_headers(tmp_path, header, message):
 def test_missing_array(tmp_path):
     path = tmp_path / "q.npz"
     np.savez(path, header=np.array(json.dumps(good_header())), values=np.zeros((12, 4)))
-    with pytest.raises(cl.QTableFileError, match="not a readable"):
+    with pytest.raises(cl.QTableFileError, match="not a crawlerlib Q-table file"):
         cl.QTable.load(path)
 
 
@@ -188,3 +190,43 @@ def test_loading_a_table_for_another_world_is_a_clear_error(tmp_path, table):
 
 def test_file_errors_are_value_errors():
     assert issubclass(cl.QTableFileError, ValueError)
+
+
+@pytest.mark.parametrize("env", [None, 5, np.zeros((3, 4)), "world"])
+def test_a_table_needs_an_environment(env):
+    with pytest.raises(ValueError, match=r"env must be an environment with rows, cols and valid moves, "
+                                         r"like cl.CrawlerSim\(\); got"):
+        cl.QTable(env)
+
+
+def test_an_empty_table_file_is_refused(tmp_path):
+    path = write_npz(tmp_path / "q.npz", good_header(rows=0, cols=4), np.zeros((0, 4)), np.ones((0, 4), bool))
+    with pytest.raises(cl.QTableFileError, match="damaged"):
+        cl.QTable.load(path)
+
+
+def test_a_table_for_other_walls_is_refused(tmp_path, table, world):
+    path = table.save(tmp_path / "q.npz")
+    walled = world.copy()
+    walled.set_wall("B1", "RIGHT")
+    with pytest.raises(cl.QTableFileError, match="other walls/limits"):
+        cl.QTable.load(path, walled)
+    assert np.array_equal(cl.QTable.load(path, world).values, table.values)
+
+
+@pytest.mark.parametrize("content", [b"", b"\x00" * 10, b"PK\x03\x04garbage"])
+def test_corrupt_files_never_mention_pickle(tmp_path, content):
+    path = tmp_path / "q.npz"
+    path.write_bytes(content)
+    with pytest.raises(cl.QTableFileError, match="not a crawlerlib Q-table file") as info:
+        cl.QTable.load(path)
+    assert "pickle" not in str(info.value).lower()
+
+
+def test_an_object_array_file_never_mentions_pickle(tmp_path):
+    path = tmp_path / "q.npz"
+    np.savez(path, header=np.array(json.dumps(good_header())), values=np.array([None] * 48, dtype=object),
+             valid=np.ones((12, 4), bool))
+    with pytest.raises(cl.QTableFileError, match="not a crawlerlib Q-table file") as info:
+        cl.QTable.load(path)
+    assert "pickle" not in str(info.value).lower()
