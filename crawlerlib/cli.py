@@ -6,16 +6,18 @@ Learning headless, on the simulator or the robot, with a progress bar::
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --no-learn   # sim → robot
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --save q.npz  # learn on
 
-On the robot the Q-table is checkpointed every ``--checkpoint-every`` steps and
+``--save`` refuses to replace a file it did not ``--load`` (a gait learned earlier would be
+lost) unless ``--overwrite`` is given. On the robot the Q-table is checkpointed every ``--checkpoint-every`` steps and
 when a fault ends the run; ``--load`` the same file to go on after reconnecting.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
-ALGORITHMS = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
+from crawlerlib.learning.batch import ALGORITHMS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -31,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--robot", metavar="PORT",
                        help="the robot's port: /dev/ttyUSB0, COM3, socket://host:port, ...")
     where.add_argument("--sim", action="store_true", help="the simulated crawler (CrawlerSim)")
-    learn.add_argument("--algorithm", choices=ALGORITHMS, default="q_learning")
+    learn.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="q_learning")
     learn.add_argument("--steps", type=int, default=300, help="steps per episode (300)")
     learn.add_argument("--episodes", type=int, default=1, help="episodes (1)")
     learn.add_argument("--alpha", type=float, default=0.5, help="learning rate α (0.5)")
@@ -46,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--seed", type=int, default=None, help="seed (reproducible runs)")
     learn.add_argument("--load", metavar="FILE", help="start from this saved Q-table")
     learn.add_argument("--save", metavar="FILE", help="save the Q-table here (checkpointed)")
+    learn.add_argument("--overwrite", action="store_true",
+                       help="let --save replace an existing file that was not --load-ed")
     learn.add_argument("--no-learn", action="store_true",
                        help="run the loaded policy greedily, learning switched off")
     learn.add_argument("--checkpoint-every", type=int, default=10, metavar="N",
@@ -72,11 +76,25 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "learn" and args.no_learn and not args.load:
         parser.error("--no-learn runs a saved policy: give it with --load FILE")
+    if args.command == "learn":
+        _check_learn_args(parser, args)
     try:
         return args.run(args)
     except ValueError as error:  # a parameter out of range: say which, like argparse does
         parser.error(str(error))
     return 2  # pragma: no cover - parser.error exits
+
+
+def _check_learn_args(parser: argparse.ArgumentParser, args) -> None:
+    """Refuse what would lose work or fail later, before the robot is connected."""
+    if args.checkpoint_every < 1:
+        parser.error(f"--checkpoint-every must be at least 1 (save every N steps), "
+                     f"got {args.checkpoint_every}")
+    if args.save and os.path.exists(args.save) and not args.overwrite and not (
+            args.load and os.path.exists(args.load) and os.path.samefile(args.load, args.save)):
+        parser.error(f"{args.save} exists already and --save would replace it: to go on learning "
+                     f"from it use --load {args.save} --save {args.save}; to replace it, add "
+                     f"--overwrite")
 
 
 def _ports(args) -> int:

@@ -480,6 +480,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="seconds to ignore commands after a start or connect (an Arduino)")
     parser.add_argument("--verbose", action="store_true", help="print every command")
     args = parser.parse_args(argv)
+    if args.recorded:
+        dropped = [flag for flag, given in (("--noise", args.noise != 0.0),
+                                            ("--surface", args.surface != "tar"),
+                                            ("--invert-encoder", args.invert_encoder)) if given]
+        if dropped:
+            parser.error(f"--recorded plays back the paper's recorded rewards, which have no "
+                         f"noise, surface or encoder option: leave out {', '.join(dropped)}, or "
+                         f"leave out --recorded to use CrawlerSim with them")
     transport = "tcp" if args.tcp is not None or os.name != "posix" else "pty"
     try:
         world = None

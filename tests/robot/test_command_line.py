@@ -86,3 +86,53 @@ def test_friendly_errors_and_argument_checks(tmp_path, capsys):
     assert "epsilon must be between 0 and 1, got 1.5" in capsys.readouterr().err
     assert main(["learn", "--sim", "--load", str(tmp_path / "missing.npz")]) == 1
     assert "missing.npz" in capsys.readouterr().err
+
+
+def test_the_algorithms_are_the_batch_runs_ones():
+    from crawlerlib.cli import build_parser
+    from crawlerlib.learning.batch import ALGORITHMS
+
+    learn = build_parser()._subparsers._group_actions[0].choices["learn"]
+    algorithm = next(a for a in learn._actions if a.dest == "algorithm")
+    assert tuple(algorithm.choices) == tuple(ALGORITHMS)
+
+
+def test_checkpoint_every_zero_names_the_flag(capsys):
+    with pytest.raises(SystemExit):
+        main(["learn", "--sim", "--checkpoint-every", "0", "--no-progress"])
+    assert "--checkpoint-every must be at least 1" in capsys.readouterr().err
+
+
+def test_save_refuses_to_replace_a_file_it_did_not_load(tmp_path, capsys):
+    pytest.importorskip("crawlerlib.worlds.crawler")
+    path = tmp_path / "q.npz"
+    learn = ["learn", "--sim", "--steps", "30", "--seed", "1", "--no-progress"]
+    assert main([*learn, "--save", str(path)]) == 0
+    before = path.read_bytes()
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main([*learn, "--seed", "2", "--save", str(path)])
+    err = capsys.readouterr().err
+    assert f"{path} exists already" in err and "--overwrite" in err and f"--load {path}" in err
+    assert path.read_bytes() == before  # nothing was replaced
+    assert main([*learn, "--load", str(path), "--save", str(path)]) == 0  # learning on is fine
+    assert main([*learn, "--seed", "2", "--save", str(path), "--overwrite"]) == 0
+
+
+def test_the_hardware_guides_commands_parse_and_its_greedy_runs_are_greedy():
+    import re
+    import shlex
+    from pathlib import Path
+
+    from crawlerlib.cli import build_parser
+
+    text = (Path(__file__).parents[2] / "docs" / "hardware.md").read_text(encoding="utf-8")
+    blocks = list(re.finditer(r"([^\n]*(?:\n[^\n`]+)*)\n\n```\n(.*?)```", text, re.S))
+    commands = [(intro, line) for match in blocks for intro, line in
+                [(match.group(1), line) for line in match.group(2).splitlines()]
+                if line.startswith("python -m crawlerlib learn")]
+    assert commands
+    for intro, line in commands:
+        args = build_parser().parse_args(shlex.split(line)[3:])
+        if "greedy" in intro and args.robot:
+            assert args.no_learn and args.load, line  # learning with ε is no greedy run

@@ -144,3 +144,17 @@ def test_the_command_line_serves_until_ctrl_c(args):
         out, err = process.communicate(timeout=10)
     assert process.returncode == 0, err
     assert "stopped" in out
+
+
+@pytest.mark.parametrize("extra, named", [(["--noise", "3"], "--noise"),
+                                          (["--surface", "grass"], "--surface"),
+                                          (["--invert-encoder", "--noise", "1"],
+                                           "--noise, --invert-encoder")])
+def test_the_command_line_refuses_options_the_recorded_world_would_drop(extra, named, capsys):
+    from crawlerlib.robot.virtual import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--recorded", "--tcp", "0", *extra])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert f"leave out {named}" in err and "--recorded" in err
