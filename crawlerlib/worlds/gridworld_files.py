@@ -49,8 +49,13 @@ def save_gridworld(world: GridWorld, path: str | os.PathLike) -> Path:
 def load_gridworld(path: str | os.PathLike) -> GridWorld:
     """Load a grid world from ``.json`` or ``.gridworld`` (Teachingbox XML)."""
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
+    data = path.read_bytes()
     try:
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise GridWorldFileError("not a text file: a grid world is JSON (.json) or "
+                                     "Teachingbox XML (.gridworld)") from None
         return from_teachingbox_xml(text) if path.suffix == ".gridworld" else from_json(text)
     except GridWorldFileError as error:
         raise GridWorldFileError(f"{path}: {error}") from None
@@ -97,13 +102,19 @@ def from_json(text: str) -> GridWorld:
             raise GridWorldFileError(f"cell {label} must be an object")
         for a, side in enumerate(_SIDES):
             world.rewards[row, col, a] = _reward(entry.get(side, 0.0), f"{label} {side}")
-        for side in entry.get("walls", []):
+        walls = entry.get("walls", [])
+        if not isinstance(walls, list):
+            raise GridWorldFileError(f"cell {label}: \"walls\" must be a list of sides like "
+                                     f"[\"left\", \"up\"], got {walls!r}")
+        for side in walls:
             if side not in _SIDES:
                 raise GridWorldFileError(f"cell {label}: wall side must be one of {_SIDES}, got {side!r}")
             world.walls[row, col, _SIDES.index(side)] = True
-        world.terminal[row, col] = bool(entry.get("terminal", False))
-    world._update_moves()
-    return world
+        terminal = entry.get("terminal", False)
+        if not isinstance(terminal, bool):
+            raise GridWorldFileError(f"cell {label}: \"terminal\" must be true or false, got {terminal!r}")
+        world.terminal[row, col] = terminal
+    return _checked_moves(world)
 
 
 # --- Teachingbox XML --------------------------------------------------------------------------
@@ -145,8 +156,7 @@ def from_teachingbox_xml(text: str) -> GridWorld:
                 continue
             world.rewards[row, col, a] = _reward(side.findtext("reward", "0"), f"{label} {name}")
             world.walls[row, col, a] = side.findtext("wall", "0").strip() == "1"
-    world._update_moves()
-    return world
+    return _checked_moves(world)
 
 
 # --- checks shared by both formats --------------------------------------------------------------
@@ -156,6 +166,17 @@ def _new_world(rows, cols, start="A0", slip=0.0, max_steps=100) -> GridWorld:
         return GridWorld(rows, cols, start=start, slip=slip, max_steps=max_steps)
     except ValueError as error:
         raise GridWorldFileError(str(error)) from None
+
+
+def _checked_moves(world: GridWorld) -> GridWorld:
+    """Work out the possible moves; a cell the robot could never leave must be terminal."""
+    world._update_moves()
+    stuck = ~world.valid.any(axis=1) & ~world.terminal.reshape(-1)
+    if stuck.any():
+        label = world.label(int(np.flatnonzero(stuck)[0]))
+        raise GridWorldFileError(f"cell {label} is not terminal, but every move from it is walled off "
+                                 "or leaves the grid: remove a wall or mark it terminal")
+    return world
 
 
 def _size(rows, cols) -> tuple[int, int]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from importlib import resources
 
-from crawlerlib._validate import check_number
+from crawlerlib._validate import check_int, check_number
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.gridworld_files import from_json
 
@@ -19,11 +19,11 @@ def recorded_robot(slip: float = 0.0, max_steps: int | None = None) -> GridWorld
 
     Args:
         slip: make it stochastic (see :class:`GridWorld`); the recording is deterministic.
-        max_steps: episode length limit (the crawler is a continuing task: ``None``).
+        max_steps: episode length limit, ≥ 1 (the crawler is a continuing task: ``None``).
     """
     text = resources.files("crawlerlib.data").joinpath("recorded_robot.json").read_text("utf-8")
     world = from_json(text)
     world.slip = check_number("slip", slip, 0.0, 1.0)
-    world.max_steps = max_steps
+    world.max_steps = None if max_steps is None else check_int("max_steps", max_steps, 1)
     world.start = (0, 0)
     return world
