@@ -128,7 +128,7 @@ def test_ties_are_broken_at_random():
 def test_the_epsilon_schedule_is_epsilon_greedy_s(decay, kwargs):
     settings = {"rate": 0.01, "steps": 1000, "minimum": 0.0, **kwargs}
     schedule = _EpsilonSchedule(decay, settings["rate"], settings["steps"], settings["minimum"])
-    policy = cl.EpsilonGreedy(None, 0.3, decay=decay, decay_rate=settings["rate"],
+    policy = cl.EpsilonGreedy(cl.QTable(cl.recorded_robot()), 0.3, decay=decay, decay_rate=settings["rate"],
                               decay_steps=settings["steps"], min_epsilon=settings["minimum"])
     for t in range(60):
         assert schedule.at(np.array([0.3]), t)[0] == pytest.approx(policy.epsilon, abs=1e-12)
@@ -198,15 +198,28 @@ def test_seeded_batches_repeat_exactly():
     assert not np.array_equal(a.rewards, c.rewards)
 
 
-def test_runs_restart_after_episode_steps_and_at_terminal_cells():
+def test_runs_restart_after_episode_steps():
+    world = cl.GridWorld(1, 4, np.zeros((1, 4, 4)), max_steps=None)  # no terminal cells
+    # 40 = 10 episodes of 4 steps: every run has just been sent back to A0
+    assert np.all(batch_run(world, seeds=50, steps=40, epsilon=1.0, episode_steps=4).states == 0)
+    # one step into the 11th episode: A0's only move is RIGHT
+    assert np.all(batch_run(world, seeds=50, steps=41, epsilon=1.0, episode_steps=4).states == 1)
+    # without the limit the random walks are spread out (after an even number of steps: A0 or C0)
+    spread = batch_run(world, seeds=50, steps=40, epsilon=1.0).states
+    assert set(spread) == {0, 2}
+
+
+def test_a_terminal_cell_is_never_an_end_state():
     world = cl.GridWorld(1, 3, np.zeros((1, 3, 4)), terminals=["C0"], max_steps=None)
-    result = batch_run(world, seeds=50, steps=40, epsilon=1.0, episode_steps=4)
-    assert result.states.max() <= 1 or result.states.max() == 2
+    ends = np.concatenate([batch_run(world, seeds=30, steps=steps, epsilon=1.0).states
+                           for steps in range(1, 13)])
+    assert not np.any(ends == 2)  # reaching C0 restarts the run in A0 at once
+    assert set(ends) == {0, 1}
     # a run that always moves right reaches C0 after 2 steps and restarts in A0
     right = np.zeros((3, 4))
     right[:, cl.Action.RIGHT] = 1.0
     result = batch_run(world, seeds=1, steps=5, epsilon=0.0, alpha=0.01, Q0=right)
-    assert result.states[0] == 0 + 1  # A0 → B0 → C0 | A0 → B0 → C0 | A0 → B0
+    assert result.states[0] == 1  # A0 → B0 → C0 | A0 → B0 → C0 | A0 → B0
 
 
 def test_gait_tracking_and_steps_to_best():
@@ -243,7 +256,7 @@ def test_batches_run_on_the_crawler_simulator():
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"algorithm": "td_zero"}, "algorithm must be one of 'q_learning', 'sarsa'"),
-    ({"seeds": 0}, "seeds must be at least 1, got 0"),
+    ({"seeds": 0}, r"seeds must be (at least 1|between 1 and \d+), got 0"),
     ({"seeds": []}, "seeds must be a number of runs"),
     ({"seeds": "12"}, "seeds must be a number of runs"),
     ({"seeds": [1, -2]}, "seed must be at least 0, got -2"),
