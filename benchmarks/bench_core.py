@@ -1,6 +1,8 @@
 """Core benchmarks: the agent loop, batch runs, value iteration, and how fast each learner learns.
 
-    python benchmarks/bench_core.py      # alone (about 1–2 minutes)
+    python benchmarks/bench_core.py          # alone (about 1–2 minutes)
+    python benchmarks/bench_core.py --tune   # the sweep behind SETTINGS["simulator"] (~17 min)
+    python benchmarks/bench_core.py --tune model_based   # only some learners
     python benchmarks/run.py core        # as part of the table in docs/performance.md
 
 Every speed is a ratio of two things timed here, one after the other (best of
@@ -14,7 +16,8 @@ a few repeats), because the machines we run on are shared and noisy:
   constructor's input check alone takes ~30 s at this size, so we skip it);
 - steps until each learner holds the best gait (its greedy gait is the best one
   and stays so to the end of the run), median and 90th percentile over 100 seeds,
-  on the recorded robot and on the simulator, with the hyper-parameters below.
+  on the recorded robot and on the simulator (noise 1, as in the lessons), with the
+  hyper-parameters below, and for Q-learning with the README's settings.
 """
 
 from __future__ import annotations
@@ -37,11 +40,39 @@ from crawlerlib.learning.model_based import ModelBasedLearner  # noqa: E402
 SEEDS = 100
 GAMMA = 0.9
 
-#: Per learner and world: the settings that learned the best gait fastest in a sweep over
-#: α ∈ {0.5, 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.4, 0.6}, initial Q ∈ {0, 30, 60, 100, 200},
-#: λ ∈ {0.5, 0.8, 0.95} (γ = 0.9 is part of the task), preferring settings where ≥ 90 % of
-#: the runs end with the best gait. ``steps`` is the run length. (The simulator's settings
-#: were tuned on CrawlerSim as of commit 32f3da8; a recalibrated simulator may favour others.)
+#: The simulator as the lessons use it (03–06 and docs/crawler_model.md): Gaussian sensor noise
+#: of 1 tick on every reward. (The default CrawlerSim() is noise-free.)
+SIM_NOISE = 1.0
+#: The README's example: Q-learning with α 0.3, γ 0.9, ε 0.1, Q = 0 (a row of its own).
+README = dict(alpha=0.3, epsilon=0.1, initial=0.0)
+
+#: Per learner and world: the settings that learned the best gait fastest, preferring settings
+#: where ≥ 90 % of the runs end with the best gait (γ = 0.9 is part of the task); ``steps`` is
+#: the run length.
+#:
+#: Recorded robot: a sweep over α ∈ {0.5, 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.4, 0.6}, initial Q ∈
+#: {0, 30, 60, 100, 200}, λ ∈ {0.5, 0.8, 0.95} (its table does not change).
+#:
+#: Simulator: re-tuned on the recalibrated CrawlerSim (commit 415e0ab; the old settings were
+#: tuned on 32f3da8) with noise = SIM_NOISE, by ``python benchmarks/bench_core.py --tune``
+#: (about 17 minutes; never part of a benchmark run). TD learners, 3000 steps: α ∈ {0.3, 0.5,
+#: 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.3}, initial ∈ {0, 10, 20, 40}, λ ∈ {0.5, 0.8}, 100 runs per
+#: setting. Model-based, 300 steps: ε as above × optimistic ∈ {0, 10, 20, 40, 100, 300},
+#: screened on 20 runs (a Python loop per run), the best 3 then on 100. The sweep uses seeds
+#: 100–199, not the benchmark's 0–99, so the rows are not the lucky draws the sweep picked.
+#: Chosen: the lowest median steps to hold the best gait among settings where ≥ 90 % of the
+#: sweep's runs held it at the end (ties: the lower 90th percentile).
+#:
+#: - Every TD learner won with ε = 0 and initial = 40: the optimism does the exploring. With
+#:   ε = 0, Q-learning, SARSA and expected SARSA make the same updates, hence equal rows.
+#:   Initial 60 or 100 (checked for Q-learning and Q(λ), α 0.5 and 1) is 7–20× slower: above
+#:   the best gait's value 5 / (1 − γ) = 50 the optimism takes long to wear off.
+#: - Model-based: ε 0.1, optimistic 40 (median 80, p90 237, 95 % held in the sweep) ahead of
+#:   ε 0.2, optimistic 40 (86, 237, 100 %) and ε 0, optimistic 300 (90, 94, 100 %, the steadiest).
+#:
+#: The simulator has two best gaits, D3 → D4 → E4 → E3 and C3 → C4 → D4 → E4 → E3 → D3, both
+#: exactly 5.00 per step. Either counts: steps_to_best (and cl.GaitTracker) compare the greedy
+#: gait's reward per step with best_gait's, not its cells.
 SETTINGS = {
     "recorded robot": {
         "steps": 1000,
@@ -54,44 +85,58 @@ SETTINGS = {
     },
     "simulator": {
         "steps": 3000,
-        "q_learning": dict(alpha=1.0, epsilon=0.0, initial=100.0),
-        "sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
-        "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
-        "q_lambda": dict(alpha=1.0, epsilon=0.6, initial=60.0, lam=0.8),
-        "sarsa_lambda": dict(alpha=1.0, epsilon=0.0, initial=100.0, lam=0.1),
-        "model_based": dict(epsilon=0.0, optimistic=300.0, steps=300),
+        "q_learning": dict(alpha=1.0, epsilon=0.0, initial=40.0),
+        "sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
+        "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
+        "q_lambda": dict(alpha=0.5, epsilon=0.0, initial=40.0, lam=0.5),
+        "sarsa_lambda": dict(alpha=0.5, epsilon=0.0, initial=40.0, lam=0.5),
+        "model_based": dict(epsilon=0.1, optimistic=40.0, steps=300),
     },
 }
+TD_LEARNERS = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
+SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3], initial=[0.0, 10.0, 20.0, 40.0])
+SWEEP_LAM = [0.5, 0.8]
+SWEEP_OPTIMISTIC = [0.0, 10.0, 20.0, 40.0, 100.0, 300.0]
+
+
+def worlds() -> dict:
+    return {"recorded robot": cl.recorded_robot(), "simulator": cl.CrawlerSim(noise=SIM_NOISE)}
 
 
 def row(name, value, baseline, ratio, goal, notes=""):
     return {"name": name, "value": value, "baseline": baseline, "ratio": ratio, "goal": goal, "notes": notes}
 
 
-def best_of(repeats, function):
-    """The shortest of ``repeats`` timings of ``function()`` (seconds) and its last result."""
-    best, result = np.inf, None
+def best_of(repeats, **functions) -> dict:
+    """``{name: (shortest seconds, last result)}`` of each function, over ``repeats`` rounds.
+
+    Each round calls every function once, in turn, so a busy moment on the machine slows
+    all of them rather than only the one that happened to be running.
+    """
+    best = {name: (np.inf, None) for name in functions}
     for _ in range(repeats):
-        started = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - started)
-    return best, result
+        for name, function in functions.items():
+            started = time.perf_counter()
+            result = function()
+            best[name] = (min(best[name][0], time.perf_counter() - started), result)
+    return best
 
 
 # --- the agent loop -------------------------------------------------------------------------
 
 
-def single_agent_steps_per_second(world, steps=20_000) -> float:
+def single_agent(world, steps):
+    """A function running the library's ε-greedy Q-learning agent for ``steps`` steps."""
     def run():
         Q = cl.QTable(world)
         agent = cl.Agent(cl.EpsilonGreedy(Q, 0.1, seed=0))
         agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=GAMMA))
         cl.Experiment(agent, world, steps=steps, seed=0).run()
 
-    return steps / best_of(3, run)[0]
+    return run
 
 
-def bare_loop_steps_per_second(world, steps=200_000) -> float:
+def bare_loop(world, steps):
     """The same ε-greedy Q-learning (random ties, possible moves only) as plain Python lists."""
     rewards, successor = world.expected_rewards.tolist(), world.successor.tolist()
     possible = [np.flatnonzero(world.valid[s]).tolist() for s in range(world.n_states)]
@@ -112,24 +157,22 @@ def bare_loop_steps_per_second(world, steps=200_000) -> float:
             row_[a] += 0.5 * (target - row_[a])
             s = s2
 
-    return steps / best_of(3, run)[0]
+    return run
 
 
-def batch_steps_per_second(world, runs=2000, steps=1000) -> float:
-    elapsed, _ = best_of(2, lambda: batch_run(world, "q_learning", seeds=runs, steps=steps,
-                                               alpha=0.5, gamma=GAMMA, epsilon=0.1))
-    return runs * steps / elapsed
-
-
-def loop_rows() -> list[dict]:
+def loop_rows(agent_steps=20_000, bare_steps=200_000, runs=2000, steps=1000) -> list[dict]:
     world = cl.recorded_robot()
-    agent, bare = single_agent_steps_per_second(world), bare_loop_steps_per_second(world)
-    batch = batch_steps_per_second(world)
+    timed = best_of(5, agent=single_agent(world, agent_steps), bare=bare_loop(world, bare_steps),
+                    batch=lambda: batch_run(world, "q_learning", seeds=runs, steps=steps,
+                                            alpha=0.5, gamma=GAMMA, epsilon=0.1))
+    agent, bare = agent_steps / timed["agent"][0], bare_steps / timed["bare"][0]
+    batch = runs * steps / timed["batch"][0]
     return [
         row("agent loop, steps/s (recorded robot)", agent, bare, agent / bare, "≥ 0.3",
-            "Agent + EpsilonGreedy + QLearning + Experiment vs a bare Python loop"),
-        row("batch_run, agent-steps/s (2000 runs)", batch, agent, batch / agent, "≥ 50",
-            "q_learning, 2000 runs × 1000 steps vs the single agent"),
+            "Agent + EpsilonGreedy + QLearning + Experiment vs a bare Python loop "
+            "(random.Random, lists); best of 5, interleaved"),
+        row(f"batch_run, agent-steps/s ({runs} runs)", batch, agent, batch / agent, "≥ 50",
+            f"q_learning, {runs} runs × {steps} steps vs the single agent; best of 5, interleaved"),
     ]
 
 
@@ -177,15 +220,20 @@ def value_iteration_rows() -> list[dict]:
     for slip in (0.0, 0.1):
         world = cl.GridWorld(100, 100, rng.normal(0, 1, (100, 100, 4)), slip=slip, max_steps=None)
         model = world.model()
-        ours, (V, _) = best_of(3, lambda: cl.value_iteration(model, 0.95, theta=1e-9))  # noqa: B023
+        solver = mdptoolbox_value_iteration(*sparse_mdp(model), 0.95)
+        timed = best_of(3, ours=lambda: cl.value_iteration(model, 0.95, theta=1e-9),  # noqa: B023
+                        theirs=lambda: _run(copy.deepcopy(solver)))  # noqa: B023
+        (ours, (V, _)), (theirs, solved) = timed["ours"], timed["theirs"]
         sweeps = []
         cl.value_iteration(model, 0.95, theta=1e-9, history=sweeps)
-        solver = mdptoolbox_value_iteration(*sparse_mdp(model), 0.95)
-        theirs, solved = best_of(3, lambda: _run(copy.deepcopy(solver)))  # noqa: B023
         difference = float(np.abs(np.asarray(solved.V) - V).max())
+        per_sweep = (theirs / solved.iter) / (ours / len(sweeps))
         rows.append(row(f"value iteration 100 × 100, slip {slip:g}, seconds", ours, theirs, theirs / ours,
-                        "≥ 20× faster", f"pymdptoolbox run(), sparse P; max |ΔV| = {difference:.1e}; "
-                        f"{len(sweeps)} sweeps vs {solved.iter} iterations, γ = 0.95"))
+                        "≥ 20× faster, same V within 1e-6",
+                        f"pymdptoolbox run(), sparse P, γ = 0.95; max |ΔV| = {difference:.1e} "
+                        f"({'within' if difference <= 1e-6 else 'NOT within'} 1e-6); "
+                        f"{len(sweeps)} sweeps vs {solved.iter} iterations; "
+                        f"time per sweep, theirs / ours: {per_sweep:.2f}"))
     return rows
 
 
@@ -203,15 +251,15 @@ def percentile_90(values: np.ndarray) -> float:
     return float(ordered[int(np.ceil(0.9 * len(ordered))) - 1])
 
 
-def td_steps_to_best(world, algorithm, steps, settings) -> np.ndarray:
-    result = batch_run(world, algorithm, seeds=SEEDS, steps=steps, gamma=GAMMA, track_gait=True,
+def td_steps_to_best(world, algorithm, steps, settings, seeds=SEEDS) -> np.ndarray:
+    result = batch_run(world, algorithm, seeds=seeds, steps=steps, gamma=GAMMA, track_gait=True,
                        **settings)
     return result.steps_to_best()
 
 
-def model_based_steps_to_best(world, epsilon, optimistic, steps) -> np.ndarray:
+def model_based_steps_to_best(world, epsilon, optimistic, steps, seeds=range(SEEDS)) -> np.ndarray:
     held = []
-    for seed in range(SEEDS):
+    for seed in seeds:
         Q = cl.QTable(world)
         agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon, seed=seed))
         agent.add_observer(ModelBasedLearner(Q, gamma=GAMMA, optimistic=optimistic))
@@ -223,12 +271,18 @@ def model_based_steps_to_best(world, epsilon, optimistic, steps) -> np.ndarray:
     return np.array([np.inf if h is None else h for h in held], dtype=float)
 
 
+def _summary(held: np.ndarray, steps: int) -> str:
+    return (f"p90 = {percentile_90(held):g}; {np.isfinite(held).mean():.0%} of {len(held)} "
+            f"runs hold it after {steps} steps")
+
+
 def learner_rows() -> list[dict]:
-    worlds = {"recorded robot": cl.recorded_robot(), "simulator": cl.CrawlerSim()}
     rows = []
-    for world_name, world in worlds.items():
+    for world_name, world in worlds().items():
         settings = SETTINGS[world_name]
-        for learner in ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda", "model_based"):
+        where = world_name if world_name != "simulator" else f"simulator, noise {SIM_NOISE:g}"
+        goal = "median ≤ 100 (best learner)" if world_name == "recorded robot" else ""
+        for learner in TD_LEARNERS + ("model_based",):
             chosen = dict(settings[learner])
             if learner == "model_based":
                 held = model_based_steps_to_best(world, **chosen)
@@ -236,13 +290,60 @@ def learner_rows() -> list[dict]:
             else:
                 steps = settings["steps"]
                 held = td_steps_to_best(world, learner, steps, chosen)
-            goal = "median ≤ 100 (best learner)" if world_name == "recorded robot" else ""
             params = ", ".join(f"{k}={v:g}" for k, v in chosen.items())
-            rows.append(row(f"{learner} steps to best gait ({world_name}), median", float(np.median(held)),
-                            None, None, goal,
-                            f"p90 = {percentile_90(held):g}; {np.isfinite(held).mean():.0%} of {SEEDS} "
-                            f"runs hold it after {steps} steps; γ={GAMMA:g}, {params}"))
+            rows.append(row(f"{learner} steps to best gait ({where}), median", float(np.median(held)),
+                            None, None, goal, f"{_summary(held, steps)}; γ={GAMMA:g}, {params}"))
+        held = td_steps_to_best(world, "q_learning", settings["steps"], README)
+        params = ", ".join(f"{k}={v:g}" for k, v in README.items())
+        rows.append(row(f"q_learning, README settings, steps to best gait ({where}), median",
+                        float(np.median(held)), None, None, "",
+                        f"{_summary(held, settings['steps'])}; γ={GAMMA:g}, {params} (not tuned)"))
     return rows
+
+
+# --- the sweep behind SETTINGS["simulator"] (python benchmarks/bench_core.py --tune) ------------
+
+
+def _rank(candidates: list[tuple[dict, np.ndarray]]) -> list[tuple[dict, np.ndarray]]:
+    """Settings best first: ≥ 90 % held before the rest, then lower median, then lower p90."""
+    def key(item):
+        held = item[1]
+        share = np.isfinite(held).mean()
+        return (share < 0.9, -share if share < 0.9 else 0.0, np.median(held), percentile_90(held))
+    return sorted(candidates, key=key)
+
+
+def tune(learners=TD_LEARNERS + ("model_based",), show: int = 5) -> dict:
+    """Sweep the learners' settings on the simulator; print the best few and return the winners."""
+    world, steps = cl.CrawlerSim(noise=SIM_NOISE), SETTINGS["simulator"]["steps"]
+    seeds = list(range(100, 100 + SEEDS))
+    chosen = {}
+    for learner in (name for name in learners if name in TD_LEARNERS):
+        grid = dict(SWEEP, **({"lam": SWEEP_LAM} if learner in ("q_lambda", "sarsa_lambda") else {}))
+        result = batch_run(world, learner, seeds=seeds, steps=steps, gamma=GAMMA, track_gait=True, **grid)
+        held, groups = result.steps_to_best(), {}
+        for p, h in zip(result.params, held):
+            groups.setdefault(tuple((k, p[k]) for k in grid), []).append(h)
+        chosen[learner] = _report(learner, [(dict(k), np.array(v)) for k, v in groups.items()], show)
+    if "model_based" in learners:  # a Python loop per run: screen on 20 seeds, then the best 3 on all
+        def measure_each(settings, n):
+            return [(setting, model_based_steps_to_best(world, steps=300, seeds=seeds[:n], **setting))
+                    for setting in settings]
+        screen = [dict(epsilon=e, optimistic=o) for e in SWEEP["epsilon"] for o in SWEEP_OPTIMISTIC]
+        ranked = _rank(measure_each(screen, 20))
+        _report("model_based, 20 seeds", ranked, show)
+        chosen["model_based"] = _report("model_based, the best 3 on 100 seeds",
+                                        measure_each([setting for setting, _ in ranked[:3]], SEEDS), show)
+    return chosen
+
+
+def _report(learner, candidates, show) -> dict:
+    ranked = _rank(candidates)
+    print(f"{learner} ({len(candidates)} settings):")
+    for setting, held in ranked[:show]:
+        print(f"  {setting}: median {np.median(held):g}, p90 {percentile_90(held):g}, "
+              f"{np.isfinite(held).mean():.0%} of {len(held)} held")
+    return ranked[0][0]
 
 
 def measure() -> list[dict]:
@@ -252,6 +353,11 @@ def measure() -> list[dict]:
 
 def main() -> int:
     started = time.perf_counter()
+    args = sys.argv[1:]
+    if args[:1] == ["--tune"]:  # --tune [learner ...]
+        print(tune(tuple(args[1:]) or TD_LEARNERS + ("model_based",)))
+        print(f"({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+        return 0
     for r in measure():
         print(" | ".join(f"{r[k]:.3g}" if isinstance(r[k], float) else str(r[k] if r[k] is not None else "")
                          for k in ("name", "value", "baseline", "ratio", "goal", "notes")))

@@ -9,6 +9,10 @@ Each ``bench_*.py`` beside this file has ``measure() -> list[dict]``; a row has
 ratio compares two things timed in the same process, one after the other, so
 the number means something on a busy, shared machine where an absolute time
 would not.
+
+A benchmark that fails (on import or in ``measure()``) becomes one row naming
+the error, its traceback goes to stderr, and the others still run; the exit
+status is then 1. The time each group took goes to stderr.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import argparse
 import importlib
 import sys
 import time
+import traceback
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -33,17 +38,27 @@ def collect(names: list[str]) -> list[dict]:
     for name in names:
         started = time.perf_counter()
         print(f"running bench_{name} ...", file=sys.stderr, flush=True)
-        module = importlib.import_module(f"bench_{name}")
-        for row in module.measure():
-            rows.append({"group": name, **row})
+        try:
+            found = [dict(row) for row in importlib.import_module(f"bench_{name}").measure()]
+        except (Exception, SystemExit) as error:  # one broken benchmark must not hide the others
+            traceback.print_exc(file=sys.stderr)
+            found = [failed_row(name, error)]
+        rows.extend({"group": name, **row} for row in found)
         print(f"  done in {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
     return rows
+
+
+def failed_row(name: str, error: BaseException) -> dict:
+    message = " ".join(str(error).split()) or "(no message)"
+    return {"name": f"bench_{name} FAILED", "notes": f"{type(error).__name__}: {message}",
+            "failed": True}
 
 
 def _cell(value) -> str:
     if isinstance(value, float):
         return f"{value:.3g}"
-    return "" if value is None else str(value)
+    text = "" if value is None else str(value)
+    return text.replace("|", "\\|").replace("\n", " ")  # a bare | would split the cell
 
 
 def table(rows: list[dict]) -> str:
@@ -62,7 +77,9 @@ def main() -> int:
     unknown = set(args.groups) - set(available())
     if unknown:
         parser.error(f"unknown benchmark(s) {sorted(unknown)}; available: {available()}")
+    started = time.perf_counter()
     rows = collect(args.groups or available())
+    print(f"all done in {time.perf_counter() - started:.0f} s", file=sys.stderr)
     text = table(rows)
     print(text)
     if args.write:
@@ -70,7 +87,7 @@ def main() -> int:
         intro = page.read_text().split("<!-- table -->")[0] if page.exists() else "# Performance\n\n"
         page.write_text(intro + "<!-- table -->\n" + text + "\n")
         print(f"written to {page}", file=sys.stderr)
-    return 0
+    return 1 if any(row.get("failed") for row in rows) else 0
 
 
 if __name__ == "__main__":
