@@ -94,6 +94,10 @@ class FeatureMap:
         if x.ndim not in (1, 2) or x.shape[-1] != self.dims:
             raise ValueError(f"a state must have {self.dims} numbers (or be an array of such "
                              f"states), got shape {x.shape}")
+        if not np.isfinite(x).all():  # NaN would fall in no tile and give garbage indices
+            bad = x if x.ndim == 1 else x[~np.isfinite(x).all(axis=1)][0]
+            raise ValueError(f"a state must be finite numbers, got {bad.tolist()} (a NaN or an "
+                             f"infinity usually means the simulation blew up: check its step sizes)")
         return x
 
 

@@ -20,10 +20,9 @@ import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number, checked_property
 from crawlerlib.continuous.features import check_feature_map
+from crawlerlib.learning.learners import TRACES
 
-TRACES = ("replacing", "accumulating")
 _CACHE_SIZE = 4  # a step needs the features of the state and of the next state
-
 
 
 class LinearQ:

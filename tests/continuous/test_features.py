@@ -120,3 +120,13 @@ def test_wrong_arguments_are_explained(make, words):
 def test_a_state_of_the_wrong_length_is_explained():
     with pytest.raises(ValueError, match="a state must have 2 numbers"):
         TileCoder(LOW, HIGH).active([0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize("state, shown", [([np.nan, 0.0], r"\[nan, 0.0\]"),
+                                          ([0.1, np.inf], r"\[0.1, inf\]"),
+                                          ([[0.1, 0.0], [np.nan, 0.0]], r"\[nan, 0.0\]")])
+@pytest.mark.parametrize("make", [lambda: TileCoder(LOW, HIGH), lambda: TileCoder(LOW, HIGH, size=64),
+                                  lambda: RBFFeatures([[0.0, 0.0], [1.0, 0.0]], widths=0.5)])
+def test_a_state_that_is_not_finite_is_refused_and_shown(make, state, shown):
+    with pytest.raises(ValueError, match=f"a state must be finite numbers, got {shown}"):
+        make().active(state)

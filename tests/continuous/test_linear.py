@@ -247,3 +247,10 @@ def test_the_trained_greedy_policy_balances_the_pole_from_new_starts():
         test.run()
         held.append(sum(t for t in test.history.truncated))
     assert sum(h >= 4 for h in held) >= 8  # held for 500 steps from at least 4 of 5 starts
+
+
+def test_the_trace_kinds_are_the_grid_learners_ones():
+    from crawlerlib.continuous import linear
+    from crawlerlib.learning import learners
+
+    assert linear.TRACES is learners.TRACES
