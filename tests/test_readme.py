@@ -43,3 +43,20 @@ def test_import_needs_no_widgets_serial_or_pyplot():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"
+
+
+def test_the_readme_odds_hold_over_seeds():
+    """The sentence under the example: after 300 steps about four runs in five walk
+    forward; the best gait after 2000 steps in about two runs in three."""
+    import numpy as np
+
+    import crawlerlib as cl
+
+    env = cl.CrawlerSim()
+    best = cl.best_gait(env).reward_per_step
+    runs = cl.batch_run(env, seeds=100, steps=2000, alpha=0.3, gamma=0.9, epsilon=0.1,
+                        initial=0.0, track_gait=True)
+    forward_at_300 = np.mean(runs.gait_rewards[:, 299] > 0)
+    best_at_2000 = np.mean(np.isclose(runs.gait_rewards[:, -1], best))
+    assert forward_at_300 >= 0.7, forward_at_300
+    assert 0.5 <= best_at_2000 <= 0.85, best_at_2000

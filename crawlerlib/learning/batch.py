@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib.learning.learners import TRACES
 from crawlerlib.learning.evaluation import Gait, best_gait, greedy_cycle, steps_to_hold
 from crawlerlib.learning.planning import model_of
 from crawlerlib.learning.policies import DECAYS
@@ -41,7 +42,8 @@ ALGORITHMS = {
 }
 ON_POLICY = ("sarsa", "sarsa_lambda", "q_lambda")  # need the next action before updating
 WITH_TRACES = ("q_lambda", "sarsa_lambda")
-TRACES = ("replacing", "accumulating")
+#: At most this many runs per call (all seeds × all parameter combinations): memory stays bounded.
+MAX_RUNS = 100_000
 
 #: Allowed range of each parameter that may be given as a list: (low, high, low_open).
 RANGES = {
@@ -173,6 +175,10 @@ def batch_run(env, algorithm: str = "q_learning", *, seeds: int | Sequence[int] 
         raise ValueError(f"env must have sample_batch(states, actions, rng), like GridWorld or "
                          f"CrawlerSim; got {env!r}")
     steps = check_int("steps", steps, 1)
+    if getattr(env, "surface_change_at", None) is not None:
+        raise ValueError("batch_run samples one fixed reward table, so it cannot follow "
+                         "surface_change_at; run a cl.Experiment for a surface change, or "
+                         "batch_run on CrawlerSim(surface='grass') for the new ground")
     if episode_steps is None:
         episode_steps = getattr(env, "max_steps", None)
     if episode_steps is not None:
@@ -196,9 +202,11 @@ def batch_run(env, algorithm: str = "q_learning", *, seeds: int | Sequence[int] 
 
 def _check_seeds(seeds) -> list[int]:
     if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        return list(range(check_int("seeds", seeds, 1)))
+        return list(range(check_int("seeds", seeds, 1, MAX_RUNS)))
     if isinstance(seeds, (str, bytes)) or not isinstance(seeds, (Sequence, np.ndarray)) or len(seeds) == 0:
         raise ValueError(f"seeds must be a number of runs (at least 1) or a list of seeds, got {seeds!r}")
+    if len(seeds) > MAX_RUNS:
+        raise ValueError(f"seeds may list at most {MAX_RUNS} seeds, got {len(seeds)}")
     return [check_int("seed", s, 0) for s in seeds]
 
 

@@ -45,8 +45,17 @@ def _rotate(cycle: list[int], cols: int) -> list[int]:
     return cycle[first:] + cycle[:first]
 
 
-def _values_of(Q) -> np.ndarray:
-    return np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+def _values_of(Q, n_states: int) -> np.ndarray:
+    """The ``(S, 4)`` action values of a QTable or an array, checked against the world."""
+    try:
+        values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    except (TypeError, ValueError):
+        values = None
+    if values is None or values.shape != (n_states, 4) or np.isnan(values).any():
+        shape = getattr(values, "shape", None)
+        raise ValueError(f"Q must be a QTable or a ({n_states}, 4) array of action values for this "
+                         f"world; got {type(Q).__name__} with shape {shape}")
+    return values
 
 
 def greedy_cycle(Q, world, start=None) -> Gait:
@@ -72,7 +81,7 @@ def greedy_cycle(Q, world, start=None) -> Gait:
 def _greedy_walk(Q, parts, start) -> Gait:
     """:func:`greedy_cycle` on the world's parts (a GaitTracker computes them once)."""
     successor, rewards, valid, terminal, labels, grid = parts
-    values = np.where(valid, _values_of(Q), -np.inf)
+    values = np.where(valid, _values_of(Q, len(valid)), -np.inf)
     greedy = values.argmax(axis=1)
     s = grid.state_index(start)
     seen: dict[int, int] = {}

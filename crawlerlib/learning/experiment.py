@@ -17,6 +17,7 @@ import numpy as np
 
 from crawlerlib._validate import check_int
 from crawlerlib.learning.agent import Agent, Transition
+from crawlerlib.learning.policies import NothingQueued
 
 
 @dataclass
@@ -120,7 +121,7 @@ class Experiment:
         self.env = _checked_env(env)
         self.episodes = check_int("episodes", episodes, 1)
         self.steps = check_int("steps", steps, 1)
-        self.seed = seed
+        self.seed = None if seed is None else check_int("seed", seed, 0)
         self.progress = progress
         if history_limit is not None:
             history_limit = check_int("history_limit", history_limit, 1)
@@ -193,11 +194,11 @@ class Experiment:
                 self._begin_episode()
             try:
                 transition, td_error = self.agent.step(self.env)
-            except LookupError:
-                raise  # e.g. a human trainer with nothing queued yet: the episode goes on
+            except NothingQueued:
+                raise  # a human trainer still waiting for the person: the episode goes on
             except Exception:
                 # The environment is in an unknown state (a robot fault, say): the next
-                # step starts a new episode, which asks a robot where it really is.
+                # step asks a robot where it really is, and the episode goes on from there.
                 self._need_reset = True
                 raise
             self.step_in_episode += 1

@@ -22,6 +22,9 @@ class TDLearner:
     gamma = checked_property("gamma", 0.0, 1.0)
 
     def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9) -> None:
+        if not (hasattr(Q, "values") and callable(getattr(Q, "max_value", None))):
+            raise ValueError(f"{type(self).__name__} learns into a Q-table: pass cl.QTable(env), "
+                             f"got {Q!r}")
         self.Q = Q
         self.alpha = alpha
         self.gamma = gamma

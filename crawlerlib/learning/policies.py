@@ -19,7 +19,7 @@ from itertools import compress
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib._validate import check_choice, check_int, checked_property
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 
 _ALL_POSSIBLE: dict[int, np.ndarray] = {}
@@ -81,9 +81,16 @@ def _best(row: list, mask) -> list[int]:
 class Policy:
     """Base class. Subclasses implement :meth:`probabilities` (and may override :meth:`select`)."""
 
+    #: Whether the policy reads action values (a random policy does not).
+    needs_values = True
+
     def __init__(self, values=None, seed: int | None = None) -> None:
+        if values is None and self.needs_values or (
+                values is not None and not callable(getattr(values, "action_values", None))):
+            raise ValueError(f"{type(self).__name__} needs the action values to choose from: "
+                             f"a cl.QTable(env) (or a cl.LinearQ); got {values!r}")
         self.values = values
-        self.rng = np.random.default_rng(seed)
+        self.seed(seed)
 
     def select(self, state, mask=None) -> int:
         """Draw an action for ``state`` among the possible ones."""
@@ -107,7 +114,9 @@ class Policy:
         return self.select(state, mask), True
 
     def seed(self, seed: int | None) -> None:
-        """Restart the random generator."""
+        """Restart the random generator (``None``: a fresh, unpredictable one)."""
+        if seed is not None:
+            seed = check_int("seed", seed, 0)
         self.rng = np.random.default_rng(seed)
 
     def _action_values(self, state) -> np.ndarray:
@@ -135,6 +144,8 @@ class Greedy(Policy):
 
 class RandomPolicy(Policy):
     """A uniformly random possible action (needs no values)."""
+
+    needs_values = False
 
     def __init__(self, seed: int | None = None, n_actions: int = N_ACTIONS) -> None:
         super().__init__(None, seed)
@@ -174,15 +185,9 @@ class EpsilonGreedy(Policy):
         self.min_epsilon = min_epsilon
         self._linear_from = self.epsilon
 
-    epsilon = property(lambda self: self._epsilon,
-                       lambda self, v: setattr(self, "_epsilon", check_number("epsilon", v, 0, 1)))
-    min_epsilon = property(
-        lambda self: self._min_epsilon,
-        lambda self, v: setattr(self, "_min_epsilon", check_number("min_epsilon", v, 0, 1)))
-    decay_rate = property(
-        lambda self: self._decay_rate,
-        lambda self, v: setattr(self, "_decay_rate",
-                                check_number("decay_rate", v, 0, 1, high_open=True)))
+    epsilon = checked_property("epsilon", 0, 1)
+    min_epsilon = checked_property("min_epsilon", 0, 1)
+    decay_rate = checked_property("decay_rate", 0, 1, high_open=True)
     decay_steps = property(
         lambda self: self._decay_steps,
         lambda self, v: setattr(self, "_decay_steps", check_int("decay_steps", v, 1)))
@@ -235,10 +240,7 @@ class Softmax(Policy):
         super().__init__(values, seed)
         self.temperature = temperature
 
-    temperature = property(
-        lambda self: self._temperature,
-        lambda self, v: setattr(self, "_temperature",
-                                check_number("temperature", v, 0, None, low_open=True)))
+    temperature = checked_property("temperature", 0, None, low_open=True)
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         values = self._action_values(state)
@@ -254,14 +256,20 @@ class Softmax(Policy):
 GREEDY = "greedy"
 
 
+class NothingQueued(LookupError):
+    """A human trainer was asked for an action before the person chose one."""
+
+
 class HumanTrainer(Policy):
     """The next action comes from a person: a queue filled by buttons or by code.
 
     ``push(Action.RIGHT)`` queues a move; ``push("greedy")`` queues "whatever the
     Q-table thinks best". When the queue is empty, the ``fallback`` policy
-    chooses (``None``: :meth:`select` raises ``LookupError``, so an experiment
+    chooses (``None``: :meth:`select` raises :class:`NothingQueued`, so an experiment
     waits for the person instead of guessing).
     """
+
+    needs_values = False  # only "greedy" needs them
 
     def __init__(self, values=None, fallback: Policy | None = None,
                  seed: int | None = None) -> None:
@@ -298,7 +306,7 @@ class HumanTrainer(Policy):
             self.skipped.append(self.queue.popleft())
         if not self.queue:
             if self.fallback is None:
-                raise LookupError("the human trainer has no action queued: push one first")
+                raise NothingQueued("the human trainer has no action queued: push one first")
             return self.fallback.select(state, mask)
         choice = self.queue.popleft()
         if choice == GREEDY:

@@ -137,8 +137,6 @@ class GridEnv(gym.Env):
         self.steps += 1
         truncated = self.max_steps is not None and self.steps >= self.max_steps and not terminated
         info = self._info(invalid=not possible, extra=extra)
-        if self.render_mode == "ansi":
-            self.render()
         return self.state, float(reward), bool(terminated), bool(truncated), info
 
     def _info(self, invalid: bool, extra: dict | None = None) -> dict[str, Any]:
