@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number
-from crawlerlib.learning.learners import TRACES
 from crawlerlib.learning.evaluation import Gait, best_gait, greedy_cycle, steps_to_hold
+from crawlerlib.learning.learners import TRACES
 from crawlerlib.learning.planning import model_of
 from crawlerlib.learning.policies import DECAYS
 from crawlerlib.worlds.actions import N_ACTIONS
