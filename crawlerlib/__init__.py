@@ -16,16 +16,17 @@ import importlib
 
 from crawlerlib.learning.agent import Agent, Transition
 from crawlerlib.learning.batch import BatchResult, batch_run
-from crawlerlib.learning.checkpoint import Checkpoint, resume_qtable
+from crawlerlib.learning.checkpoint import Checkpoint, resume_model_based, resume_qtable
 from crawlerlib.learning.evaluation import Gait, GaitTracker, best_gait, greedy_cycle, steps_to_hold
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import ExpectedSarsa, QLambda, QLearning, Sarsa, SarsaLambda
-from crawlerlib.learning.model_based import ModelBasedLearner
+from crawlerlib.learning.model_based import ModelBasedLearner, ModelFileError
 from crawlerlib.learning.planning import Sweep, value_iteration, value_iteration_sweeps
 from crawlerlib.learning.policies import (
     EpsilonGreedy,
     Greedy,
     HumanTrainer,
+    NothingQueued,
     Policy,
     RandomPolicy,
     Softmax,
