@@ -117,7 +117,8 @@ def test_missing_file_is_file_not_found(tmp_path):
 def test_truncated_file(tmp_path, table):
     path = table.save(tmp_path / "q.npz")
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(cl.QTableFileError, match=r"not a crawlerlib Q-table file \(save one with Q.save\(path\)\)"):
+    expected = r"not a crawlerlib Q-table file \(save one with Q.save\(path\)\)"
+    with pytest.raises(cl.QTableFileError, match=expected):
         cl.QTable.load(path)
 
 
