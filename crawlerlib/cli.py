@@ -7,8 +7,9 @@ Learning headless, on the simulator or the robot, with a progress bar::
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --save q.npz  # learn on
 
 ``--save`` refuses to replace a file it did not ``--load`` (a gait learned earlier would be
-lost) unless ``--overwrite`` is given. On the robot the Q-table is checkpointed every ``--checkpoint-every`` steps and
-when a fault ends the run; ``--load`` the same file to go on after reconnecting.
+lost) unless ``--overwrite`` is given. On the robot the Q-table is checkpointed every
+``--checkpoint-every`` steps and when a fault ends the run; ``--load`` the same file to go
+on after reconnecting.
 """
 
 from __future__ import annotations

@@ -29,14 +29,14 @@ from collections import deque
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.learning.agent import Agent
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
-from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, Softmax
+from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, NothingQueued, Softmax
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
-from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor, check_q_table
 from crawlerlib.ui.environments import (
     BAUDRATES,
@@ -483,7 +483,7 @@ class LearningDashboard:
             else:
                 try:
                     record = self.experiment.step()
-                except LookupError:
+                except NothingQueued:
                     record = None  # every queued move was impossible: wait for the next push
                 except Exception:
                     # Start the next step with a fresh episode: a robot is asked where it is.
