@@ -300,6 +300,23 @@ def test_an_error_in_a_headless_run_is_shown_and_raised(dashboards):
     assert "the cable is loose" in d.status.value
 
 
+class BreaksWithABug(Breaks):
+    """A world whose fifth step hits a bug that raises a KeyError (a LookupError)."""
+
+    def step(self, action):
+        if self.calls == 4:
+            self.calls += 1
+            raise KeyError("a bug")
+        return super().step(action)
+
+
+def test_a_lookup_error_from_a_bug_is_shown_not_mistaken_for_a_waiting_trainer(dashboards):
+    d = dashboards(BreaksWithABug())
+    with pytest.raises(KeyError):
+        d.run(10)
+    assert "a bug" in d.status.value and d.experiment.total_steps == 4
+
+
 def test_sliders_act_while_it_runs_in_the_background(dashboards):
     d = dashboards(cl.recorded_robot(), seed=13)
     d.start()
