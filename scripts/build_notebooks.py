@@ -30,21 +30,14 @@ def main() -> int:
     sources = sorted((ROOT / "notebooks" / "src").glob("[0-9][0-9]_*.py"))
     if args.lessons:
         sources = [s for s in sources if s.name[:2] in args.lessons]
-    total = 0.0
+    targets = []
     for source in sources:
         target = ROOT / "notebooks" / "solutions" / (source.stem + ".ipynb")
         target.parent.mkdir(parents=True, exist_ok=True)
         authoring.write_notebook(authoring.build_notebook(source), target)
-        if args.no_execute:
-            print(f"built   {target.relative_to(ROOT)}")
-            continue
-        seconds, _ = authoring.execute_notebook(target, timeout=args.timeout)
-        total += seconds
-        print(f"{seconds:6.1f} s  {target.relative_to(ROOT)}", flush=True)
-    if not args.no_execute:
-        print(f"{total:6.1f} s  in all")
-    for path in authoring.make_student_notebooks(ROOT / "notebooks"):
-        print(f"wrote   {path.relative_to(ROOT)}")
+        print(f"built   {target.relative_to(ROOT)}")
+        targets.append(target)
+    authoring.execute_and_regenerate(targets, ROOT, args.timeout, execute=not args.no_execute)
     return 0
 
 

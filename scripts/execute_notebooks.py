@@ -29,14 +29,7 @@ def main() -> int:
     paths = sorted((ROOT / "notebooks" / "solutions").glob("[0-9][0-9]_*.ipynb"))
     if args.lessons:
         paths = [p for p in paths if p.name[:2] in args.lessons]
-    total = 0.0
-    for path in paths:
-        seconds, _ = authoring.execute_notebook(path, timeout=args.timeout)
-        total += seconds
-        print(f"{seconds:6.1f} s  {path.relative_to(ROOT)}", flush=True)
-    print(f"{total:6.1f} s  in all")
-    for path in authoring.make_student_notebooks(ROOT / "notebooks"):
-        print(f"wrote   {path.relative_to(ROOT)}")
+    authoring.execute_and_regenerate(paths, ROOT, args.timeout)
     return 0
 
 

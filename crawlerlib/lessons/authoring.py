@@ -215,3 +215,19 @@ def execute_notebook(path: Path, *, timeout: int = 120, write: bool = True,
     if write:
         write_notebook(nb, path)
     return seconds, nb
+
+
+def execute_and_regenerate(paths, root: Path, timeout: int = 120, execute: bool = True) -> float:
+    """Execute solution notebooks in place (printing each one's time), then rewrite
+    the student versions from them; returns the total seconds. Used by
+    ``scripts/build_notebooks.py`` and ``scripts/execute_notebooks.py``."""
+    total = 0.0
+    for path in paths if execute else ():
+        seconds, _ = execute_notebook(path, timeout=timeout)
+        total += seconds
+        print(f"{seconds:6.1f} s  {path.relative_to(root)}", flush=True)
+    if execute:
+        print(f"{total:6.1f} s  in all")
+    for path in make_student_notebooks(root / "notebooks"):
+        print(f"wrote   {path.relative_to(root)}")
+    return total
