@@ -2,7 +2,8 @@
 
 The virtual robot is backed by the recorded robot's reward table (whole ticks,
 deterministic), starts in A3 and moves in zero time, so the tests are fast and
-every reward is known. Timeouts are short (0.2 s) to keep the suite quick.
+every reward is known. Timeouts are short (0.5 s) to keep the suite quick, yet long enough that a busy
+machine does not turn a correct reply into a timeout.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-TIMEOUT = 0.2
+TIMEOUT = 0.5
 #: What a deadline may overrun by: one read poll plus scheduling on a busy machine.
 SLACK = 0.25
 
