@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from crawlerlib.learning.planning import model_of
+from crawlerlib.worlds.gridworld import as_gridworld
 
 
 class Gait(NamedTuple):
@@ -30,10 +31,7 @@ class Gait(NamedTuple):
 
 def _world_parts(world):
     """Deterministic successor table, expected rewards, possible actions and labels."""
-    # A GridWorld is its own model; only a CrawlerSim needs its table copied out (per step
-    # in a GaitTracker, copying the grid world cost more than the whole walk).
-    has_model = hasattr(world, "model")
-    grid = world.to_gridworld() if hasattr(world, "to_gridworld") and not has_model else world
+    grid = as_gridworld(world)  # no copy of a GridWorld: only a CrawlerSim's table is made
     model = model_of(grid)
     labels = grid.labels if hasattr(grid, "labels") else [str(s) for s in range(model.n_states)]
     return model.successor(), model.rewards, model.valid, model.terminal, labels, grid

@@ -22,6 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from crawlerlib.worlds.actions import ACTION_DELTAS, Action
+from crawlerlib.worlds.gridworld import as_gridworld
 
 PASS, FAIL, TODO = "✓", "✗", "…"
 
@@ -173,7 +174,7 @@ def check_gait(actions, world, start: str = "A3", better_than: float = 0.0) -> V
     per step in ``world``'s expected reward table (a GridWorld or CrawlerSim).
     """
     name = "gait"
-    grid = world.to_gridworld() if hasattr(world, "to_gridworld") else world
+    grid = as_gridworld(world)
 
     def body():
         if _is_stub_value(actions):
@@ -252,13 +253,13 @@ def check_reward_model(model, measured, *, show: int = 5, tolerance: float = 2.0
     from crawlerlib.lessons.text import cycle_reward
 
     name = "reward model"
-    real = measured.to_gridworld() if hasattr(measured, "to_gridworld") else measured
+    real = as_gridworld(measured)
 
     def body():
         if _is_stub_value(model):
             raise _Outcome([f"{TODO} {name}: not done yet — build your model: "
                             "my_model = cl.GridWorld(5, 5) and my_model.set_reward(...)."])
-        grid = model.to_gridworld() if hasattr(model, "to_gridworld") else model
+        grid = as_gridworld(model)
         if (getattr(grid, "rows", None), getattr(grid, "cols", None)) != (real.rows, real.cols):
             raise _Outcome([f"{FAIL} {name}: your model is not a {real.rows} × {real.cols} GridWorld."])
         mine, truth, valid = grid.expected_rewards, real.expected_rewards, real.valid

@@ -10,14 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from crawlerlib.worlds.actions import ACTION_ARROWS, Action
+from crawlerlib.worlds.gridworld import as_gridworld
 from crawlerlib.worlds.labels import cell_label, column_letters
 
 #: The order of the four rewards in a cell, as in the Teachingbox editor and the paper's Fig. 5.
 EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
-
-
-def _grid(world):
-    return world.to_gridworld() if hasattr(world, "to_gridworld") else world
 
 
 def _table(rows: int, cols: int, cell_text, width: int) -> str:
@@ -41,7 +38,7 @@ def reward_table(world, cycle=None) -> str:
         world: a GridWorld or CrawlerSim (its noise-free table).
         cycle: a :class:`~crawlerlib.Gait` (or list of labels) whose cells get a ``*``.
     """
-    grid = _grid(world)
+    grid = as_gridworld(world)
     rewards = grid.expected_rewards
     marked = _cycle_cells(cycle)
 
@@ -65,7 +62,7 @@ def value_grid(V, rows: int, cols: int, digits: int = 1) -> str:
 
 def policy_grid(Q, world, cycle=None) -> str:
     """The greedy action of every cell as an arrow; cells of ``cycle`` in brackets."""
-    grid = _grid(world)
+    grid = as_gridworld(world)
     values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
     best = np.where(grid.valid, values, -np.inf).argmax(axis=1)
     marked = _cycle_cells(cycle)
@@ -82,7 +79,7 @@ def cycle_reward(world, cells) -> float:
 
     ``nan`` when two consecutive cells are not one possible move apart.
     """
-    grid = _grid(world)
+    grid = as_gridworld(world)
     cells = list(getattr(cells, "cells", cells))
     if not cells:
         return float("nan")
@@ -99,7 +96,7 @@ def cycle_reward(world, cells) -> float:
 
 def move_between(world, here, there) -> Action:
     """The action that moves from cell ``here`` to the neighbouring cell ``there``."""
-    grid = _grid(world)
+    grid = as_gridworld(world)
     s, t = grid.state_index(here), grid.state_index(there)
     for a in Action:
         if grid.valid[s, a] and grid.successor[s, a] == t:

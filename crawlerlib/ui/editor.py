@@ -28,7 +28,7 @@ from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
 from crawlerlib.ui.runner import Throttle
 from crawlerlib.worlds.actions import N_ACTIONS, Action
-from crawlerlib.worlds.gridworld import GridWorld
+from crawlerlib.worlds.gridworld import GridWorld, as_gridworld
 from crawlerlib.worlds.labels import cell_label, parse_cell
 
 #: The editor shows the four rewards in the Teachingbox order.
@@ -41,11 +41,7 @@ VIEWS = (("Rewards", "rewards"), ("Q-values", "q"))
 def _as_gridworld(world) -> GridWorld:
     if world is None:
         return GridWorld(5, 5)
-    if isinstance(world, GridWorld):
-        return world
-    if hasattr(world, "to_gridworld"):
-        return world.to_gridworld()
-    raise ValueError(f"world must be a GridWorld or an environment with to_gridworld(), got {world!r}")
+    return as_gridworld(world)
 
 
 def check_q_table(Q, world) -> None:

@@ -203,6 +203,17 @@ class GridWorld(GridEnv):
         return f"GridWorld({self.rows}, {self.cols}, slip={self.slip:g})"
 
 
+def as_gridworld(world) -> GridWorld:
+    """The grid world behind ``world``: a GridWorld itself (not a copy), or the expected
+    reward table of an environment such as CrawlerSim (``to_gridworld()``)."""
+    if isinstance(world, GridWorld):
+        return world
+    if callable(getattr(world, "to_gridworld", None)):
+        return world.to_gridworld()
+    raise ValueError(f"world must be a GridWorld or an environment with to_gridworld() "
+                     f"(like cl.CrawlerSim()), got {world!r}")
+
+
 _OPPOSITE = (Action.DOWN, Action.UP, Action.RIGHT, Action.LEFT)
 
 

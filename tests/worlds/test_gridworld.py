@@ -260,3 +260,14 @@ def test_a_hand_made_model_plans():
 def test_bad_models_are_refused_where_they_are_made(change, message):
     with pytest.raises(ValueError, match=message):
         cl.TabularModel(**{**model_arrays(), **change})
+
+
+def test_as_gridworld_gives_the_world_itself_or_the_simulators_table():
+    from crawlerlib.worlds.gridworld import as_gridworld
+
+    world = cl.GridWorld(2, 3)
+    assert as_gridworld(world) is world
+    sim = cl.CrawlerSim()
+    assert np.array_equal(as_gridworld(sim).rewards, sim.to_gridworld().rewards)
+    with pytest.raises(ValueError, match="world must be a GridWorld"):
+        as_gridworld("A3")
