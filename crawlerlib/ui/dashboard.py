@@ -485,10 +485,6 @@ class LearningDashboard:
                     record = self.experiment.step()
                 except NothingQueued:
                     record = None  # every queued move was impossible: wait for the next push
-                except Exception:
-                    # Start the next step with a fresh episode: a robot is asked where it is.
-                    self.experiment.set_env(self.experiment.env)
-                    raise
         if human and policy.skipped:
             names = ", ".join(Action(a).name for a in policy.skipped)
             policy.skipped.clear()
