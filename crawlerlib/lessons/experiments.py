@@ -13,6 +13,7 @@ from collections import Counter
 import numpy as np
 
 from crawlerlib.learning.evaluation import best_gait
+from crawlerlib.lessons.scratch import forget_scratch_folders, scratch_folder  # noqa: F401 (re-exported)
 
 
 def progress(iterable, total: int | None = None, desc: str | None = None):
@@ -75,41 +76,6 @@ def sweep_table(result, by: str | None = None, *, world=None, last: int = 100,
             common, count = Counter(str(g) for g in group.greedy_gaits(world)).most_common(1)[0]
             lines.append(f"{'':>8}   most common gait ({count} runs): {common}")
     return "\n".join(lines)
-
-
-def scratch_folder(name: str | None = None):
-    """A folder for the files a lesson writes (Q-tables, worlds), outside the course folder.
-
-    It is in the system's temporary folder, so running a lesson never adds files
-    to the notebooks' folder; the same folder is reused by later lessons. Each user
-    gets their own (``crawlerlib-lessons-<user>``): on a shared lab computer or
-    JupyterHub, one student's lesson never reads, or is refused, another's files.
-
-    Args:
-        name: the folder's name in the temporary folder (default: per user, as above).
-    """
-    import tempfile
-    from pathlib import Path
-
-    folder = Path(tempfile.gettempdir()) / (name or f"crawlerlib-lessons-{_user_tag()}")
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder
-
-
-def _user_tag() -> str:
-    """The login name made safe for a folder name, or the user id if there is none."""
-    import getpass
-    import os
-    import re
-
-    try:
-        user = getpass.getuser()
-    except Exception:  # no login name (e.g. a container's uid without a passwd entry)
-        user = ""
-    user = re.sub(r"[^A-Za-z0-9._-]", "_", user).strip(".")
-    if user:
-        return user
-    return f"uid{os.getuid()}" if hasattr(os, "getuid") else "user"
 
 
 def finite(Q) -> np.ndarray:
