@@ -7,6 +7,7 @@ with value iteration (lesson 02). Loading, saving and the Teachingbox
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -27,7 +28,10 @@ class GridWorld(GridEnv):
         number you choose (or one measured on a robot). Walls block a side of a
         cell; entering a terminal cell ends the episode. With ``slip > 0`` the
         world is stochastic: with that probability the move goes in a random
-        possible direction instead of the chosen one.
+        possible direction instead of the chosen one. With ``reward_noise > 0``
+        every reward sampled by :meth:`step` and :meth:`sample_batch` gets
+        Gaussian noise of that standard deviation, like a robot's encoder
+        readings; the table (``rewards``, :meth:`model`) stays the expected value.
 
     Action Space:
         ``Discrete(4)``: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``.
@@ -36,8 +40,9 @@ class GridWorld(GridEnv):
         ``Discrete(rows * cols)``: state ``row * cols + col``.
 
     Reward:
-        ``rewards[row, col, action]`` of the move actually made; 0 for a move
-        that is not possible (``info["invalid_action"]``).
+        ``rewards[row, col, action]`` of the move actually made, plus
+        ``N(0, reward_noise²)`` noise; exactly 0 for a move that is not possible
+        (``info["invalid_action"]``).
 
     Episode End:
         Terminated on entering a terminal cell; truncated after ``max_steps``.
@@ -50,6 +55,8 @@ class GridWorld(GridEnv):
         start: the start cell, default ``"A0"``.
         slip: probability in ``[0, 1]`` that a move goes in a random possible direction.
         max_steps: episode length limit (``None`` for no limit).
+        reward_noise: standard deviation, in reward units and ≥ 0, of the Gaussian
+            noise added to every sampled reward; seeded by ``reset(seed=...)``.
         render_mode: ``None`` or ``"ansi"``.
     """
 
@@ -64,6 +71,7 @@ class GridWorld(GridEnv):
         start: object = (0, 0),
         slip: float = 0.0,
         max_steps: int | None = 100,
+        reward_noise: float = 0.0,
         render_mode: str | None = None,
     ) -> None:
         super().__init__(rows, cols, walls=walls, start=start, max_steps=max_steps,
@@ -80,6 +88,19 @@ class GridWorld(GridEnv):
         for cell in terminals:
             self.terminal[parse_cell(cell, self.rows, self.cols)] = True
         self.slip = check_number("slip", slip, 0.0, 1.0)
+        self.reward_noise = reward_noise
+
+    @property
+    def reward_noise(self) -> float:
+        """Standard deviation of the Gaussian noise on every sampled reward (0 = none)."""
+        return self._reward_noise
+
+    @reward_noise.setter
+    def reward_noise(self, value: float) -> None:
+        noise = check_number("reward_noise", value, 0.0)
+        if not math.isfinite(noise):
+            raise ValueError(f"reward_noise must be a finite number, at least 0, got {value!r}")
+        self._reward_noise = noise
 
     # --- editing --------------------------------------------------------------------------
 
@@ -118,7 +139,7 @@ class GridWorld(GridEnv):
         return GridWorld(self.rows, self.cols, self.rewards.copy(), walls=self.walls.copy(),
                          terminals=[tuple(c) for c in np.argwhere(self.terminal)],
                          start=self.start, slip=self.slip, max_steps=self.max_steps,
-                         render_mode=self.render_mode)
+                         reward_noise=self.reward_noise, render_mode=self.render_mode)
 
     # --- the model, for planning ----------------------------------------------------------
 
@@ -170,6 +191,8 @@ class GridWorld(GridEnv):
         # included, and returns a Python number: no reshape and no numpy scalar per step.
         next_state = self.successor.item(state, done)
         reward = self.rewards.item(state * N_ACTIONS + done)
+        if self._reward_noise:  # no draw without noise: a noiseless world samples as before
+            reward += self._reward_noise * float(self.np_random.standard_normal())
         terminated = self.terminal.item(next_state)
         return next_state, reward, terminated, {"executed_action": done}
 
@@ -178,7 +201,7 @@ class GridWorld(GridEnv):
 
         Args:
             states, actions: int arrays of the same shape; actions must be possible.
-            rng: the generator for slips.
+            rng: the generator for slips and reward noise.
 
         Returns:
             ``(next_states, rewards, terminated)`` arrays of that shape.
@@ -192,7 +215,10 @@ class GridWorld(GridEnv):
             done = np.where(slipped, random_action, actions)
         flat = self.rewards.reshape(self.n_states, N_ACTIONS)
         next_states = self.successor[states, done]
-        return next_states, flat[states, done], self.terminal.reshape(-1)[next_states]
+        rewards = flat[states, done]
+        if self._reward_noise:
+            rewards = rewards + self._reward_noise * rng.standard_normal(rewards.shape)
+        return next_states, rewards, self.terminal.reshape(-1)[next_states]
 
     @property
     def expected_rewards(self) -> np.ndarray:
@@ -200,7 +226,8 @@ class GridWorld(GridEnv):
         return self.rewards.reshape(self.n_states, N_ACTIONS)
 
     def __repr__(self) -> str:
-        return f"GridWorld({self.rows}, {self.cols}, slip={self.slip:g})"
+        noise = f", reward_noise={self.reward_noise:g}" if self.reward_noise else ""
+        return f"GridWorld({self.rows}, {self.cols}, slip={self.slip:g}{noise})"
 
 
 def as_gridworld(world) -> GridWorld:

@@ -3,7 +3,7 @@
 JSON (``.json``) is versioned and lists every cell by its label::
 
     {"format": "crawlerlib.gridworld", "version": 1, "rows": 5, "cols": 5,
-     "start": "A0", "slip": 0.0, "max_steps": 100,
+     "start": "A0", "slip": 0.0, "max_steps": 100, "reward_noise": 0.0,
      "cells": {"A3": {"up": -5, "down": 19, "left": 0, "right": 17,
                       "walls": ["left"], "terminal": false}, ...}}
 
@@ -77,7 +77,8 @@ def to_json(world: GridWorld) -> str:
             cells[cell_label(row, col)] = entry
     document = {"format": FORMAT, "version": VERSION, "rows": world.rows, "cols": world.cols,
                 "start": cell_label(*world.start), "slip": world.slip,
-                "max_steps": world.max_steps, "cells": cells}
+                "max_steps": world.max_steps, "reward_noise": world.reward_noise,
+                "cells": cells}
     return json.dumps(document, indent=1)
 
 
@@ -92,7 +93,8 @@ def from_json(text: str) -> GridWorld:
         raise GridWorldFileError(problem)
     rows, cols = _size(document.get("rows"), document.get("cols"))
     world = _new_world(rows, cols, start=document.get("start", "A0"),
-                       slip=document.get("slip", 0.0), max_steps=document.get("max_steps", 100))
+                       slip=document.get("slip", 0.0), max_steps=document.get("max_steps", 100),
+                       reward_noise=document.get("reward_noise", 0.0))
     cells = document.get("cells", {})
     if not isinstance(cells, dict):
         raise GridWorldFileError("\"cells\" must be an object mapping labels like \"A3\" to cells")
@@ -161,9 +163,10 @@ def from_teachingbox_xml(text: str) -> GridWorld:
 
 # --- checks shared by both formats --------------------------------------------------------------
 
-def _new_world(rows, cols, start="A0", slip=0.0, max_steps=100) -> GridWorld:
+def _new_world(rows, cols, start="A0", slip=0.0, max_steps=100, reward_noise=0.0) -> GridWorld:
     try:
-        return GridWorld(rows, cols, start=start, slip=slip, max_steps=max_steps)
+        return GridWorld(rows, cols, start=start, slip=slip, max_steps=max_steps,
+                         reward_noise=reward_noise)
     except ValueError as error:
         raise GridWorldFileError(str(error)) from None
 
