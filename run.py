@@ -2,11 +2,20 @@
 
     python run.py lessons    # install into .venv, then open the lessons in JupyterLab
     python run.py test       # install into .venv, then run the whole test suite
+    python run.py present    # install into .venv, then serve the dashboard alone with Voilà
 
 Everything is installed from environment.txt into a virtual environment in
 ``.venv`` beside this file (the first run takes a few minutes; later runs only
 re-install when environment.txt or pyproject.toml changed). Extra arguments
-after ``test`` go to pytest, e.g. ``python run.py test tests/learning -x``.
+after ``test`` go to pytest, e.g. ``python run.py test tests/learning -x``; after
+``lessons`` to JupyterLab and after ``present`` to Voilà (e.g. ``--port=8867``).
+
+``present`` serves ``notebooks/present.ipynb`` — one cell that opens the learning
+dashboard — as a page of its own, for a lecture hall's projector.
+
+Jupyter refuses to start as root ("Running as root is not recommended"); in a
+container or on an admin account ``lessons`` therefore passes ``--allow-root``
+and says so.
 """
 
 from __future__ import annotations
@@ -55,15 +64,37 @@ def install() -> Path:
     return python
 
 
+COMMANDS = ("lessons", "test", "present")
+FIRST_LESSON = "notebooks/00_meet_the_crawler.ipynb"
+PRESENTER = "notebooks/present.ipynb"
+
+
+def running_as_root() -> bool:
+    """True for the superuser on POSIX (Windows has no ``os.geteuid``: never root there)."""
+    geteuid = getattr(os, "geteuid", None)
+    return geteuid is not None and geteuid() == 0
+
+
+def command(name: str, python: Path, extra: list[str]) -> list:
+    """The command line that ``python run.py <name> <extra...>`` runs."""
+    if name == "lessons":
+        root = []
+        if running_as_root() and "--allow-root" not in extra:
+            print("Running as root (a container or an admin account): "
+                  "starting JupyterLab with --allow-root.", flush=True)
+            root = ["--allow-root"]
+        return [python, "-m", "jupyter", "lab", FIRST_LESSON, *root, *extra]
+    if name == "present":
+        return [python, "-m", "voila", PRESENTER, *extra]
+    return [python, "-m", "pytest", *TEST_ARGS, *extra]
+
+
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in ("lessons", "test"):
+    if not argv or argv[0] not in COMMANDS:
         print(__doc__)
         return 2
     python = install()
-    if argv[0] == "lessons":
-        return subprocess.call([python, "-m", "jupyter", "lab", "notebooks/00_meet_the_crawler.ipynb"],
-                               cwd=ROOT)
-    return subprocess.call([python, "-m", "pytest", *TEST_ARGS, *argv[1:]], cwd=ROOT)
+    return subprocess.call(command(argv[0], python, argv[1:]), cwd=ROOT)
 
 
 if __name__ == "__main__":
