@@ -78,7 +78,8 @@ def test_the_lessons_command_really_starts_jupyterlab_as_root(tmp_path):
                       ["--no-browser", "--ServerApp.ip=127.0.0.1", "--ServerApp.port=0",
                        "--IdentityProvider.token=test", "--LabApp.news_url=",
                        "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"])
-    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(tmp_path / "config"), JUPYTER_DATA_DIR=str(tmp_path / "data"),
+    env = dict(os.environ, JUPYTER_CONFIG_DIR=str(tmp_path / "config"),
+               JUPYTER_DATA_DIR=str(tmp_path / "data"),
                JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"), IPYTHONDIR=str(tmp_path / "ipython"),
                JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "workspaces"))
     log = tmp_path / "lab.log"
@@ -87,9 +88,9 @@ def test_the_lessons_command_really_starts_jupyterlab_as_root(tmp_path):
                                 start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while "http://127.0.0.1:" not in log.read_text(errors="replace"):
-            assert proc.poll() is None, f"JupyterLab exited as root:\n{log.read_text(errors='replace')}"
-            assert time.monotonic() < deadline, f"JupyterLab did not start:\n{log.read_text(errors='replace')}"
+        while "http://127.0.0.1:" not in (text := log.read_text(errors="replace")):
+            assert proc.poll() is None, f"JupyterLab exited as root:\n{text}"
+            assert time.monotonic() < deadline, f"JupyterLab did not start:\n{text}"
             time.sleep(0.2)
         assert "Running as root is not recommended" not in log.read_text(errors="replace")
     finally:
