@@ -13,7 +13,11 @@ robot learns. The runner
 - catches every error of a step, pauses and hands the error to ``on_error``
   (the dashboard's status line) instead of dying silently on stderr;
 - registers itself under a ``name``: a new runner of the same name stops the
-  old one, so re-running a notebook cell never leaves two learners running.
+  old one, so re-running a notebook cell never leaves two learners running;
+- runs one loop in one thread for its whole life, whatever threads call
+  ``start``, ``pause`` and ``stop`` in whatever order; ``pause`` and ``stop``
+  return whether they are done, and :attr:`Runner.state` says ``"pausing"`` or
+  ``"stopping"`` while a slow step (a robot's move) still runs.
 
 :class:`Throttle` is the small clock the runner uses to decide when to redraw;
 the editor uses it too.
@@ -68,7 +72,8 @@ class Runner:
             once more whenever the runner pauses or stops.
         on_error: called with the exception when ``step`` or ``frame`` raises; the runner
             pauses (default: print the traceback).
-        on_state: called with ``"running"``, ``"paused"`` or ``"stopped"`` when that changes.
+        on_state: called with ``"running"``, ``"pausing"``, ``"paused"``, ``"stopping"`` or
+            ``"stopped"`` when that changes (``"stopped"`` only once the loop has ended).
         speed: steps per second, or ``None`` for as fast as possible.
         fps: redraws per second at most (≤ 60; the apps use 20).
         name: a new runner with the same name stops this one (re-running a cell).
@@ -89,11 +94,13 @@ class Runner:
         self.throttle = Throttle(fps)
         self.steps = 0
         self.error: BaseException | None = None
+        self._control = threading.RLock()  # start, pause and stop, one at a time
         self._go = threading.Event()      # set: run; clear: paused
-        self._quit = threading.Event()    # set: the thread ends
+        self._quit = threading.Event()    # set: the thread is to end
         self._thread: threading.Thread | None = None
         self._idle = threading.Event()    # set while no step is in progress
         self._idle.set()
+        self._reported = "paused"
         self.name = name
         if name is not None:
             with Runner._registry_lock:
@@ -120,42 +127,80 @@ class Runner:
 
     @property
     def stopped(self) -> bool:
-        return self._quit.is_set()
+        """The loop has ended for good (not only been asked to)."""
+        return self._quit.is_set() and (self._thread is None or not self._thread.is_alive())
+
+    @property
+    def state(self) -> str:
+        """``"running"``, ``"pausing"`` (a step still runs), ``"paused"``, ``"stopping"`` or ``"stopped"``."""
+        if self._quit.is_set():
+            return "stopped" if self.stopped else "stopping"
+        if self._go.is_set():
+            return "running"
+        return "paused" if self._idle.is_set() else "pausing"
+
+    def _report(self, state: str) -> None:
+        """Tell ``on_state`` about a new state (once per change)."""
+        with self._control:
+            if state == self._reported:
+                return
+            self._reported = state
+        self._on_state(state)
 
     # --- control (safe from any thread) ---------------------------------------------------
 
     def start(self) -> None:
-        """Start stepping in the background (or resume after a pause)."""
-        if self._quit.is_set():
-            raise RuntimeError("this runner was stopped; make a new one")
-        self.error = None
-        if self._thread is None or not self._thread.is_alive():
-            self._thread = threading.Thread(target=self._loop, name=f"crawlerlib-{self.name or 'runner'}",
-                                            daemon=True)
-            self._thread.start()
-        if not self._go.is_set():
+        """Start stepping in the background (or resume after a pause).
+
+        Any number of threads may call it at once: there is only ever one loop.
+        """
+        with self._control:
+            if self._quit.is_set():
+                raise RuntimeError("this runner was stopped; make a new one")
+            self.error = None
+            if self._thread is None:  # one thread for the runner's whole life
+                self._thread = threading.Thread(target=self._loop,
+                                                name=f"crawlerlib-{self.name or 'runner'}", daemon=True)
+                self._thread.start()
             self._go.set()
-            self._on_state("running")
+        self._report("running")
 
-    def pause(self, wait: bool = True) -> None:
-        """Stop stepping after the current step; with ``wait``, return only when it has ended."""
-        was_running = self._go.is_set()
-        self._go.clear()
-        if wait:
-            self._wait_idle()
-        if was_running:
-            self._on_state("paused")
+    def pause(self, wait: bool = True, timeout: float = 5.0) -> bool:
+        """Stop stepping after the current step.
 
-    def stop(self, timeout: float = 5.0) -> None:
-        """End the thread for good (a paused or running runner alike)."""
-        if self._quit.is_set():
-            return
-        self._quit.set()
-        self._go.set()  # wake a paused loop so it can end
-        thread = self._thread
+        Args:
+            wait: wait (at most ``timeout`` seconds) for a step in progress to end.
+            timeout: seconds to wait.
+
+        Returns:
+            Whether no step is in progress now. ``False`` means "pausing": the step
+            still runs, and ``on_state("paused")`` follows when it ends.
+        """
+        with self._control:
+            if self._quit.is_set():
+                return self._idle.is_set()
+            self._go.clear()
+        idle = self._wait_idle(timeout) if wait else self._idle.is_set()
+        if not self._quit.is_set() and not self._go.is_set():
+            self._report("paused" if idle else "pausing")
+        return idle
+
+    def stop(self, timeout: float = 5.0) -> bool:
+        """End the thread for good (a paused or running runner alike).
+
+        Returns:
+            Whether the loop has ended. ``False`` means "stopping": a step still runs
+            (waited for ``timeout`` seconds), and ``on_state("stopped")`` follows when it ends.
+        """
+        with self._control:
+            self._quit.set()
+            self._go.set()  # wake a paused loop so it can end
+            thread = self._thread
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout)
-        self._on_state("stopped")
+        ended = self.stopped or (thread is threading.current_thread())
+        self._report("stopped" if ended else "stopping")
+        return ended
 
     @classmethod
     def stop_all(cls) -> None:
@@ -169,37 +214,50 @@ class Runner:
 
     # --- the loop ---------------------------------------------------------------------------
 
-    def _wait_idle(self, timeout: float = 5.0) -> None:
-        if self._thread is not threading.current_thread():
-            self._idle.wait(timeout)
+    def _wait_idle(self, timeout: float) -> bool:
+        if self._thread is threading.current_thread():
+            return True  # a step pausing its own runner: it ends when it returns
+        return self._idle.wait(timeout)
 
     def _loop(self) -> None:
         next_time = time.monotonic()
-        while not self._quit.is_set():
-            if not self._go.wait(0.1):
-                continue
-            if self._quit.is_set():
-                break
-            self._idle.clear()
-            try:
-                if not self._go.is_set():  # paused between the wait and here
+        try:
+            while not self._quit.is_set():
+                if not self._go.wait(0.1):
                     continue
-                finished = self._step() is False
-                self.steps += 1
-                if finished:
+                if self._quit.is_set():
+                    break
+                self._idle.clear()
+                try:
+                    if not self._go.is_set():  # paused between the wait and here
+                        continue
+                    finished = self._step() is False
+                    self.steps += 1
+                    if finished:
+                        self._go.clear()
+                except BaseException as error:  # noqa: BLE001 - every error goes to the status line
+                    self.error = error
                     self._go.clear()
-                    self._on_state("paused")
-            except BaseException as error:  # noqa: BLE001 - every error goes to the status line
-                self.error = error
-                self._go.clear()
-                self._safe(self._on_error, error)
-                self._on_state("paused")
-            finally:
-                self._idle.set()
-            if not self._go.is_set() or self.throttle.ready():
-                self._safe(self._frame)
-            next_time = self._wait_for_next(next_time)
-        self._safe(self._frame)
+                    self._safe(self._on_error, error)
+                finally:
+                    self._idle.set()
+                if not self._go.is_set():
+                    if not self._quit.is_set():
+                        self._report("paused")
+                    self._safe(self._frame)
+                elif self.throttle.ready():
+                    self._safe(self._frame)
+                next_time = self._wait_for_next(next_time)
+            self._safe(self._frame)
+        finally:
+            threading.Thread(target=self._report_stopped, daemon=True).start()
+
+    def _report_stopped(self) -> None:
+        """After the loop's thread has ended: say "stopped" (from another thread, so it is true)."""
+        thread = self._thread
+        if thread is not None:
+            thread.join()
+        self._report("stopped")
 
     def _wait_for_next(self, next_time: float) -> float:
         """Sleep until the next step is due; without a speed limit, don't sleep."""
@@ -227,5 +285,4 @@ class Runner:
                 traceback.print_exc()
 
     def __repr__(self) -> str:
-        state = "stopped" if self.stopped else "running" if self.running else "paused"
-        return f"Runner({self.name!r}, {state}, {self.steps} steps)"
+        return f"Runner({self.name!r}, {self.state}, {self.steps} steps)"

@@ -138,3 +138,128 @@ def test_stop_ends_the_thread():
     runner.stop()
     assert not thread.is_alive()
     runner.stop()  # twice is fine
+
+
+class SlowStartThread(threading.Thread):
+    """A thread that takes a moment to start: it widens the window between "no thread yet" and
+    "a thread runs", where an unguarded start() let a second caller make a second loop."""
+
+    def start(self):
+        time.sleep(0.05)
+        super().start()
+
+
+class Watch:
+    """A step that records who calls it and how many calls overlap."""
+
+    def __init__(self, pause=0.0):
+        self.lock = threading.Lock()
+        self.active = 0
+        self.most = 0
+        self.threads = set()
+        self.pause = pause
+
+    def __call__(self):
+        with self.lock:
+            self.active += 1
+            self.most = max(self.most, self.active)
+            self.threads.add(threading.get_ident())
+        time.sleep(self.pause)
+        with self.lock:
+            self.active -= 1
+
+
+def test_four_threads_starting_together_start_one_loop(monkeypatch):
+    import crawlerlib.ui.runner as runner_module
+
+    monkeypatch.setattr(runner_module.threading, "Thread", SlowStartThread)
+    watch = Watch(pause=0.001)
+    runner = Runner(watch)
+    barrier = threading.Barrier(4)
+
+    def start():
+        barrier.wait()
+        runner.start()
+
+    callers = [threading.Thread.__mro__[1](target=start) for _ in range(4)]
+    for caller in callers:
+        caller.start()
+    for caller in callers:
+        caller.join()
+    wait_for(lambda: runner.steps >= 20)
+    assert len(watch.threads) == 1 and watch.most == 1
+    assert runner.stop() is True
+
+
+def test_stop_reports_whether_the_loop_ended():
+    inside, release = threading.Event(), threading.Event()
+    states = []
+
+    def step():
+        inside.set()
+        release.wait(5)
+
+    runner = Runner(step, on_state=states.append)
+    runner.start()
+    assert inside.wait(2)
+    assert runner.stop(timeout=0.1) is False  # a step still runs: not stopped yet
+    assert runner.state == "stopping" and not runner.stopped and states[-1] == "stopping"
+    release.set()
+    wait_for(lambda: runner.stopped)
+    assert runner.state == "stopped" and states[-1] == "stopped"
+    assert runner.stop() is True  # and now it says so
+
+
+def test_pause_reports_whether_the_step_has_ended():
+    inside, release = threading.Event(), threading.Event()
+    states = []
+
+    def step():
+        inside.set()
+        release.wait(5)
+
+    runner = Runner(step, on_state=states.append)
+    runner.start()
+    assert inside.wait(2)
+    assert runner.pause(timeout=0.1) is False
+    assert runner.state == "pausing" and states[-1] == "pausing"
+    release.set()
+    wait_for(lambda: runner.state == "paused")
+    assert states[-1] == "paused"
+    assert runner.pause() is True
+    assert runner.stop() is True
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_any_interleaving_of_start_pause_and_stop_runs_one_loop(seed):
+    import random
+
+    watch = Watch(pause=0.0005)
+    runner = Runner(watch)
+    errors = []
+
+    def click(k):
+        rng = random.Random(seed * 100 + k)
+        for _ in range(60):
+            choice = rng.random()
+            try:
+                if choice < 0.5:
+                    runner.start()
+                elif choice < 0.9:
+                    assert runner.pause(wait=rng.random() < 0.5, timeout=1.0) in (True, False)
+                elif choice < 0.93:
+                    runner.stop()
+            except RuntimeError as error:  # start after a stop
+                if "stopped" not in str(error):
+                    errors.append(error)
+            except BaseException as error:  # noqa: BLE001
+                errors.append(error)
+            time.sleep(rng.random() * 0.002)
+
+    callers = [threading.Thread(target=click, args=(k,)) for k in range(6)]
+    for caller in callers:
+        caller.start()
+    for caller in callers:
+        caller.join()
+    assert errors == [] and watch.most == 1 and len(watch.threads) <= 1
+    assert runner.stop() is True
