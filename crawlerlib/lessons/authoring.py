@@ -2,10 +2,15 @@
 
 For authors, not students. One source of truth per lesson:
 
-* ``notebooks/src/NN_name.py`` — the lesson as a Python file in the "percent"
-  format (``# %%`` starts a code cell, ``# %% [markdown]`` a text cell whose
-  lines start with ``#``; ``# %% tags=["exercise"]`` gives the cell tags), so
-  a change to a lesson reads as a normal diff.
+* ``notebooks/src/NN_name.py`` — the lesson as a Python file in jupytext's
+  "percent" format (``# %%`` starts a code cell, ``# %% [markdown]`` a text cell
+  whose lines start with ``#``; ``# %% tags=["exercise"]`` gives the cell tags), so
+  a change to a lesson reads as a normal diff. jupytext reads it, so an author can
+  also edit a lesson as a notebook: in JupyterLab, right-click the ``.py`` → Open
+  With → Jupytext Notebook (saving writes the ``.py``), or pair it with a scratch
+  notebook (``jupytext --set-formats ipynb,py:percent notebooks/src/NN_name.py``)
+  and keep that ``.ipynb`` out of git. The file's docstring (a first cell that is
+  only a string) is not part of the lesson.
 * ``notebooks/solutions/NN_name.ipynb`` — built from the source and executed,
   outputs committed; nbval runs these.
 * ``notebooks/NN_name.ipynb`` — the student version, generated from the
@@ -15,14 +20,18 @@ For authors, not students. One source of truth per lesson:
   or the code written after ``### BEGIN SOLUTION:``). Outputs are cleared, so
   students see their own results, not the answers.
 
-nbformat and nbclient are imported inside the functions that need them, so
-``import crawlerlib`` stays light.
+The built notebooks carry the kernelspec and ``language_info`` that Jupyter
+writes when it opens a notebook with this environment's Python kernel, so
+opening a lesson does not mark it modified.
+
+jupytext, nbformat and nbclient are imported inside the functions that need
+them, so ``import crawlerlib`` stays light.
 """
 
 from __future__ import annotations
 
 import ast
-import re
+import sys
 import time
 from pathlib import Path
 
@@ -30,8 +39,8 @@ BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
 STUB = 'raise NotImplementedError("your code here")'
 EXERCISE, SOLUTION = "exercise", "solution"
-
-_CELL = re.compile(r"^# %%(?P<md> \[markdown\])?(?:\s+tags=(?P<tags>\[.*\]))?\s*$")
+#: The kernelspec Jupyter writes for ipykernel's own "python3" kernel (what it shows).
+KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
 
 
 def notebooks_dir() -> Path:
@@ -43,26 +52,45 @@ def notebooks_dir() -> Path:
 
 
 def parse_source(text: str) -> list[tuple[str, str, list[str]]]:
-    """Split a percent-format source into ``(cell_type, source, tags)``.
+    """Split a percent-format source into ``(cell_type, source, tags)`` (read by jupytext).
 
-    Text before the first ``# %%`` (the file's docstring) is not part of the notebook.
+    The file's docstring (text before the first ``# %%``) is not part of the
+    notebook, nor are empty cells; blank lines at a cell's start and end are
+    dropped, and of the cell metadata only the tags are kept.
     """
-    cells: list[tuple[str, list[str], list[str]]] = []
-    for line in text.splitlines():
-        match = _CELL.match(line)
-        if match:
-            tags = ast.literal_eval(match.group("tags")) if match.group("tags") else []
-            cells.append(("markdown" if match.group("md") else "code", [], list(tags)))
-        elif cells:
-            cells[-1][1].append(line)
+    import jupytext
+
+    notebook = jupytext.reads(text, fmt="py:percent")
     out = []
-    for kind, lines, tags in cells:
-        if kind == "markdown":
-            lines = [re.sub(r"^# ?", "", line) for line in lines]
-        source = "\n".join(lines).strip("\n")
-        if source:
-            out.append((kind, source, tags))
+    for i, cell in enumerate(notebook.cells):
+        source = cell.source.strip("\n")
+        if not source or (i == 0 and cell.cell_type == "code" and _is_docstring(source)):
+            continue
+        out.append((cell.cell_type, source, list(cell.metadata.get("tags", []))))
     return out
+
+
+def _is_docstring(source: str) -> bool:
+    """True if the code is nothing but one string literal (a module docstring)."""
+    try:
+        body = ast.parse(source).body
+    except SyntaxError:
+        return False
+    return (len(body) == 1 and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str))
+
+
+def language_info() -> dict:
+    """The ``language_info`` this environment's Python kernel reports (Jupyter stores it on open)."""
+    return {
+        "codemirror_mode": {"name": "ipython", "version": sys.version_info[0]},
+        "file_extension": ".py",
+        "mimetype": "text/x-python",
+        "name": "python",
+        "nbconvert_exporter": "python",
+        "pygments_lexer": f"ipython{sys.version_info[0]}",
+        "version": sys.version.split()[0],
+    }
 
 
 def build_notebook(source_path: Path):
@@ -71,10 +99,7 @@ def build_notebook(source_path: Path):
 
     stem = source_path.stem
     nb = nbformat.v4.new_notebook()
-    nb.metadata = {
-        "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
-        "language_info": {"name": "python"},
-    }
+    nb.metadata = {"kernelspec": dict(KERNELSPEC), "language_info": language_info()}
     for i, (kind, source, tags) in enumerate(parse_source(source_path.read_text("utf-8"))):
         make = nbformat.v4.new_markdown_cell if kind == "markdown" else nbformat.v4.new_code_cell
         cell = make(source)
