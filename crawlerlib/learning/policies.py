@@ -16,10 +16,11 @@ from __future__ import annotations
 
 from collections import deque
 from itertools import compress
+from numbers import Real
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, checked_property
+from crawlerlib._validate import check_choice, check_int, check_number, checked_property
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 
 _ALL_POSSIBLE: dict[int, np.ndarray] = {}
@@ -33,9 +34,16 @@ def _possible(mask, n: int) -> np.ndarray:
             _ALL_POSSIBLE[n].flags.writeable = False
         return _ALL_POSSIBLE[n]
     possible = np.asarray(mask, dtype=bool)
+    if possible.shape != (n,):
+        raise ValueError(_wrong_mask(mask, n))
     if not possible.any():
         raise ValueError("no action is possible in this state (the action mask is all zero)")
     return possible
+
+
+def _wrong_mask(mask, n: int) -> str:
+    return (f"mask must have one flag per action ({n}), true where the action is possible "
+            f"(info['action_mask'] of the environment); got {mask!r}")
 
 
 def best_actions(values: np.ndarray, mask=None) -> np.ndarray:
@@ -58,7 +66,10 @@ def _mask_list(mask, n: int) -> list:
     """The mask as a list of flags (true: possible); all ``n`` possible when there is no mask."""
     if mask is None:
         return [True] * n
-    ok = np.asarray(mask).tolist()
+    array = np.asarray(mask)
+    if array.shape != (n,):
+        raise ValueError(_wrong_mask(mask, n))
+    ok = array.tolist()
     if not any(ok):
         raise ValueError("no action is possible in this state (the action mask is all zero)")
     return ok
@@ -149,7 +160,7 @@ class RandomPolicy(Policy):
 
     def __init__(self, seed: int | None = None, n_actions: int = N_ACTIONS) -> None:
         super().__init__(None, seed)
-        self.n_actions = n_actions
+        self.n_actions = check_int("n_actions", n_actions, 1)
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         possible = _possible(mask, self.n_actions)
@@ -170,8 +181,12 @@ class EpsilonGreedy(Policy):
             (ε falls by ``(epsilon − min_epsilon) / decay_steps`` each step).
         decay_rate: the fraction lost per step for exponential decay, in [0, 1).
         decay_steps: steps to reach ``min_epsilon`` for linear decay.
-        min_epsilon: ε never decays below this.
+        min_epsilon: ε never decays below this; at most ``epsilon``.
         seed: seed of the policy's random generator.
+
+    A slider may set ``epsilon`` at any time, even below ``min_epsilon`` (then it
+    stays there: a decay never raises ε); :meth:`restart_decay` starts a linear
+    decay again from the present ε.
     """
 
     def __init__(self, values, epsilon: float = 0.1, *, decay: str = "constant",
@@ -186,11 +201,33 @@ class EpsilonGreedy(Policy):
         self._linear_from = self.epsilon
 
     epsilon = checked_property("epsilon", 0, 1)
-    min_epsilon = checked_property("min_epsilon", 0, 1)
     decay_rate = checked_property("decay_rate", 0, 1, high_open=True)
     decay_steps = property(
         lambda self: self._decay_steps,
         lambda self, v: setattr(self, "_decay_steps", check_int("decay_steps", v, 1)))
+
+    @property
+    def min_epsilon(self) -> float:
+        return self._min_epsilon
+
+    @min_epsilon.setter
+    def min_epsilon(self, value: float) -> None:
+        checked = check_number("min_epsilon", value, 0, 1)
+        if checked > self.epsilon:
+            raise ValueError(f"min_epsilon ({checked:g}) must not be above epsilon "
+                             f"({self.epsilon:g}): ε decays down to min_epsilon, so start with "
+                             f"a higher epsilon or lower the minimum")
+        self._min_epsilon = checked
+
+    def restart_decay(self, epsilon: float | None = None) -> None:
+        """Start the decay again from the present ε (or from ``epsilon``, if given).
+
+        A linear decay then takes ``decay_steps`` steps again to reach ``min_epsilon``;
+        an exponential decay has no memory, so only a new ``epsilon`` changes it.
+        """
+        if epsilon is not None:
+            self.epsilon = epsilon
+        self._linear_from = self.epsilon
 
     @property
     def decay(self) -> str:
@@ -224,29 +261,49 @@ class EpsilonGreedy(Policy):
             self.epsilon = max(self.min_epsilon, self.epsilon * (1.0 - self.decay_rate))
         elif self.decay == "linear":
             step = (self._linear_from - self.min_epsilon) / self.decay_steps
-            self.epsilon = max(self.min_epsilon, self.epsilon - step)
+            left = self.epsilon - step
+            # decay_steps steps reach min_epsilon exactly, not a rounding error above it
+            self.epsilon = self.min_epsilon if left < self.min_epsilon + 1e-9 * step else left
 
     def __repr__(self) -> str:
         return f"EpsilonGreedy(epsilon={self.epsilon:g}, decay={self.decay!r})"
 
 
+#: The temperatures Softmax accepts: below, it is Greedy; above, RandomPolicy.
+MIN_TEMPERATURE, MAX_TEMPERATURE = 1e-6, 1e9
+
+
 class Softmax(Policy):
     """Boltzmann exploration: P(a) ∝ exp(Q(s, a) / temperature).
 
-    A high temperature is nearly random; a low one nearly greedy.
+    A high temperature is nearly random; a low one nearly greedy. The temperature
+    must be between :data:`MIN_TEMPERATURE` and :data:`MAX_TEMPERATURE`.
     """
 
     def __init__(self, values, temperature: float = 1.0, seed: int | None = None) -> None:
         super().__init__(values, seed)
         self.temperature = temperature
 
-    temperature = checked_property("temperature", 0, None, low_open=True)
+    @property
+    def temperature(self) -> float:
+        return self._temperature
+
+    @temperature.setter
+    def temperature(self, value: float) -> None:
+        if isinstance(value, Real) and not isinstance(value, bool) and not (
+                MIN_TEMPERATURE <= value <= MAX_TEMPERATURE):
+            raise ValueError(f"temperature must be between {MIN_TEMPERATURE:g} and "
+                             f"{MAX_TEMPERATURE:g}, got {value!r} (colder is cl.Greedy, "
+                             f"hotter is cl.RandomPolicy: use those)")
+        self._temperature = check_number("temperature", value, MIN_TEMPERATURE, MAX_TEMPERATURE)
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         values = self._action_values(state)
         possible = _possible(mask, len(values))
-        scaled = np.where(possible, values / self.temperature, -np.inf)
-        weights = np.exp(scaled - scaled[possible].max())
+        with np.errstate(over="ignore"):  # a huge gap between values: exp(-inf) = 0
+            scaled = np.where(possible, (values - values[possible].max()) / self.temperature,
+                              -np.inf)
+        weights = np.exp(scaled)
         return weights / weights.sum()
 
     def __repr__(self) -> str:
@@ -302,6 +359,8 @@ class HumanTrainer(Policy):
         return len(self.queue)
 
     def select(self, state, mask=None) -> int:
+        if mask is not None:
+            _possible(mask, N_ACTIONS)  # one flag per action
         while self.queue and self.queue[0] != GREEDY and mask is not None and not mask[self.queue[0]]:
             self.skipped.append(self.queue.popleft())
         if not self.queue:
@@ -323,6 +382,8 @@ class HumanTrainer(Policy):
         return self._pick(best_actions(self._action_values(state), mask)), False
 
     def probabilities(self, state, mask=None) -> np.ndarray:
+        if mask is not None:
+            _possible(mask, N_ACTIONS)  # one flag per action
         if self.queue and self.queue[0] != GREEDY:
             p = np.zeros(N_ACTIONS)
             p[self.queue[0]] = 1.0

@@ -109,8 +109,32 @@ def test_linear_decay_reaches_the_minimum_after_decay_steps(Q):
 
 def test_decay_never_raises_epsilon_to_the_minimum(Q):
     for decay in ("linear", "exponential"):
-        policy = cl.EpsilonGreedy(Q, 0.1, decay=decay, decay_steps=10, min_epsilon=0.5)
+        policy = cl.EpsilonGreedy(Q, 0.6, decay=decay, decay_steps=10, min_epsilon=0.5)
+        policy.epsilon = 0.1  # a slider may set ε below the floor of its decay
         assert np.all(epsilons(policy, 30) == 0.1)
+
+
+def test_a_minimum_above_the_starting_epsilon_is_refused(Q):
+    with pytest.raises(ValueError, match=r"min_epsilon \(0.5\) must not be above epsilon \(0.1\)"):
+        cl.EpsilonGreedy(Q, epsilon=0.1, min_epsilon=0.5)
+    policy = cl.EpsilonGreedy(Q, epsilon=0.3, decay="linear", min_epsilon=0.1)
+    with pytest.raises(ValueError, match="min_epsilon"):
+        policy.min_epsilon = 0.4
+    assert policy.min_epsilon == 0.1
+
+
+def test_restart_decay_starts_a_linear_decay_again_from_the_present_epsilon(Q):
+    policy = cl.EpsilonGreedy(Q, 0.5, decay="linear", decay_steps=5, min_epsilon=0.0)
+    epsilons(policy, 5)
+    assert policy.epsilon == 0.0
+    policy.epsilon = 0.25
+    policy.restart_decay()
+    assert np.allclose(epsilons(policy, 6), [0.2, 0.15, 0.1, 0.05, 0.0, 0.0])
+    policy.restart_decay(epsilon=1.0)  # or from a new ε
+    assert np.allclose(epsilons(policy, 2), [0.8, 0.6])
+    with pytest.raises(ValueError, match="epsilon must be between 0 and 1, got 2"):
+        policy.restart_decay(epsilon=2)
+    assert policy.epsilon == pytest.approx(0.6)
 
 
 def test_a_slider_may_raise_epsilon_during_a_decay(Q):
@@ -162,10 +186,16 @@ def test_softmax_is_stable_for_large_values_and_extreme_temperatures(Q):
     assert np.allclose(cl.Softmax(Q, 1e9).probabilities(4), 0.25)
 
 
-@pytest.mark.parametrize("bad", [0, -1, "hot", float("nan")])
-def test_softmax_temperature_must_be_positive(Q, bad):
+@pytest.mark.parametrize("bad", [0, -1, "hot", float("nan"), float("inf"), 1e-300, 1e300])
+def test_softmax_temperature_must_be_positive_and_in_range(Q, bad):
     with pytest.raises(ValueError, match="temperature must be"):
         cl.Softmax(Q, temperature=bad)
+
+
+def test_softmax_at_its_coldest_is_greedy_even_for_huge_values(Q):
+    Q[4] = [1e303, 5e302, -1e303, 0.0]
+    p = cl.Softmax(Q, 1e-6).probabilities(4)
+    assert np.all(np.isfinite(p)) and np.allclose(p, [1, 0, 0, 0])
 
 
 def test_greedy_probabilities_split_over_ties(Q):
@@ -177,6 +207,30 @@ def test_random_policy_is_uniform_over_possible_actions():
     policy = cl.RandomPolicy(seed=5)
     assert np.allclose(policy.probabilities(0, [0, 1, 1, 1]), [0, 1 / 3, 1 / 3, 1 / 3])
     assert close(frequencies(policy, 0, [0, 1, 1, 1]), np.array([0, 1, 1, 1]) / 3)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (0, "n_actions must be at least 1, got 0"),
+    (-2, "n_actions must be at least 1, got -2"),
+    (2.5, "n_actions must be a whole number, got 2.5"),
+])
+def test_random_policy_needs_a_whole_number_of_actions(bad, message):
+    with pytest.raises(ValueError, match=message):
+        cl.RandomPolicy(n_actions=bad)
+
+
+@pytest.mark.parametrize("make", [
+    lambda Q: cl.EpsilonGreedy(Q, 0.0), lambda Q: cl.EpsilonGreedy(Q, 1.0), lambda Q: cl.Greedy(Q),
+    lambda Q: cl.Softmax(Q, 1.0), lambda Q: cl.RandomPolicy(), lambda Q: cl.HumanTrainer(Q),
+])
+@pytest.mark.parametrize("mask", [[1, 1], [1, 1, 1, 1, 1], [[1, 1], [1, 1]]])
+def test_a_mask_of_the_wrong_size_is_refused(Q, make, mask):
+    policy = make(Q)
+    if isinstance(policy, cl.HumanTrainer):
+        policy.push(cl.Action.RIGHT)
+    for ask in (policy.select, policy.probabilities):
+        with pytest.raises(ValueError, match=r"mask must have one flag per action \(4\)"):
+            ask(4, mask)
 
 
 # --- the human trainer ----------------------------------------------------------------------
