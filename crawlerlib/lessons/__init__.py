@@ -17,7 +17,6 @@ from crawlerlib.lessons.checks import (
     check_greedy_action,
     check_linear_value,
     check_parse_reply,
-    check_reward_model,
     check_sarsa_update,
     check_smallest_gamma,
     check_softmax,
@@ -34,5 +33,6 @@ from crawlerlib.lessons.experiments import (
     summary,
     sweep_table,
 )
+from crawlerlib.lessons.model_check import check_reward_model
 from crawlerlib.lessons.pictures import Picture, filmstrip, line_picture, robot_picture, surface_plot, tile
 from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid

@@ -2,11 +2,14 @@
 
 Every check calls the student's function on a few cases chosen to catch the
 classic bugs (an inverted ε comparison, always-random actions, a TD error with
-the wrong sign, the wrong γ, the row and column swapped ...), prints what was
-expected, what came out and a hint, and returns a :class:`Verdict` that is
-true when everything is right (it acts as ``True``/``False`` and shows nothing
-in a notebook). A function that still raises ``NotImplementedError`` (the stub
-in the student notebooks) gets "not done yet", never a traceback.
+the wrong sign, the wrong γ, the row and column swapped ...), shows what came
+out and a hint that names the mistake, and returns a :class:`Verdict` that is
+true when everything is right (it acts as ``True``/``False``). The expected
+answer is shown only after repeated wrong tries, and never for design tasks
+(a reward model, a gait, a choice of settings); see :mod:`.verdicts` for how a
+verdict is displayed (HTML in a notebook, text elsewhere, a record for grading).
+A function that still raises ``NotImplementedError`` (the stub in the student
+notebooks) gets "not done yet", never a traceback.
 
 Where a wrong answer matches a known bug exactly, the hint names that bug; the
 known bugs are computed by small "wrong on purpose" versions of the right
@@ -21,49 +24,36 @@ from collections.abc import Callable
 
 import numpy as np
 
+from crawlerlib.lessons.verdicts import (  # noqa: F401 (re-exported for the lessons and tests)
+    FAIL,
+    PASS,
+    REVEAL_AFTER,
+    TODO,
+    TRIES,
+    VERDICT_MIMETYPE,
+    Verdict,
+    forget_tries,
+    reveal_note,
+    show,
+)
 from crawlerlib.worlds.actions import ACTION_DELTAS, Action
 from crawlerlib.worlds.gridworld import as_gridworld
-
-PASS, FAIL, TODO = "✓", "✗", "…"
 
 _NOT_DONE_HINT = ("replace the line `raise NotImplementedError(...)` (or the `...`) with your code, "
                   "then run your cell and this one again")
 
 
-class Verdict:
-    """What a check returns: true when the exercise is right.
+class _Outcome(Exception):
+    """Raised inside a check to stop at the first problem found.
 
-    It behaves like ``True``/``False`` (``if check(...)``, ``bool(...)``, ``== True``) but
-    shows nothing in a notebook, because the check has already printed its feedback.
+    ``reveal`` holds the lines that give the answer away (the expected value):
+    they are shown only after repeated wrong tries.
     """
 
-    __slots__ = ("passed",)
-
-    def __init__(self, passed: bool) -> None:
-        self.passed = bool(passed)
-
-    def __bool__(self) -> bool:
-        return self.passed
-
-    def __eq__(self, other) -> bool:
-        return self.passed == bool(other) if isinstance(other, (bool, Verdict)) else NotImplemented
-
-    def __hash__(self) -> int:
-        return hash(self.passed)
-
-    def __repr__(self) -> str:
-        return f"Verdict(passed={self.passed})"
-
-    def _ipython_display_(self) -> None:
-        """Nothing to show: the feedback is already printed above."""
-
-
-class _Outcome(Exception):
-    """Raised inside a check to stop at the first problem found."""
-
-    def __init__(self, lines: list[str]) -> None:
+    def __init__(self, lines: list[str], reveal: list[str] | None = None) -> None:
         super().__init__("\n".join(lines))
         self.lines = lines
+        self.reveal = reveal or []
 
 
 def _fmt(value) -> str:
@@ -90,27 +80,47 @@ def _call(name: str, fn: Callable, case: str, *args):
                         "this case to see where it fails."]) from None
 
 
-def _wrong(name: str, case: str, expected, got, hint: str) -> _Outcome:
-    return _Outcome([f"{FAIL} {name}: not right yet.",
-                     f"  case:     {case}",
-                     f"  expected: {_fmt(expected)}",
-                     f"  got:      {_fmt(got)}",
-                     f"  hint:     {hint}"])
+def _wrong(name: str, case: str, expected, got, hint: str, secret: bool | None = None) -> _Outcome:
+    """A wrong answer. The expected value is kept back (shown after repeated tries) when it
+    is ``secret``: by default unless it is a description in words ("a whole number")."""
+    secret = not isinstance(expected, str) if secret is None else secret
+    lines = [f"{FAIL} {name}: not right yet.", f"  case:     {case}",
+             f"  got:      {_fmt(got)}", f"  hint:     {hint}"]
+    if secret:
+        return _Outcome(lines, reveal=[f"  expected: {_fmt(expected)}"])
+    return _Outcome(lines[:2] + [f"  expected: {_fmt(expected)}"] + lines[2:])
 
 
 def _is_stub_value(value) -> bool:
     return value is None or value is Ellipsis
 
 
-def _report(name: str, body: Callable[[], list[str]]) -> Verdict:
-    """Run a check body; print its feedback; a true :class:`Verdict` when it passed."""
+def _slug(name: str) -> str:
+    return "_".join(name.lower().replace("-", " ").split())
+
+
+def _report(name: str, body: Callable[[], list[str]], lesson: str, *, design: bool = False) -> Verdict:
+    """Run a check body, show its verdict, and return it (true when the exercise passed).
+
+    A wrong answer counts as a try of the exercise ``<lesson>.<name>``; its expected
+    answer is shown from the :data:`REVEAL_AFTER`-th wrong try on, never for a
+    ``design`` task (those have many right answers).
+    """
+    exercise = f"{lesson}.{_slug(name)}"
     try:
         notes = body()
     except _Outcome as outcome:
-        print("\n".join(outcome.lines))
-        return Verdict(False)
-    print("\n".join([f"{PASS} {name}: correct."] + [f"  {n}" for n in notes]))
-    return Verdict(True)
+        lines = list(outcome.lines)
+        if lines[0].startswith(FAIL):
+            TRIES[exercise] += 1
+            if outcome.reveal and not design:
+                if TRIES[exercise] >= REVEAL_AFTER:
+                    lines[2:2] = outcome.reveal
+                else:
+                    lines.append("  " + reveal_note(exercise))
+        return show(Verdict(False, exercise, "\n".join(lines)))
+    message = "\n".join([f"{PASS} {name}: correct."] + [f"  {n}" for n in notes])
+    return show(Verdict(True, exercise, message))
 
 
 def _diagnose(got, candidates: dict[str, object], default: str) -> str:
@@ -163,10 +173,11 @@ def check_state_index(fn: Callable[[int, int, int, int], int]) -> Verdict:
                 raise _wrong(name, case, expected, got, hint)
         return ["'A3' is state 15 in the 5 × 5 crawler grid."]
 
-    return _report(name, body)
+    return _report(name, body, "00")
 
 
-def check_gait(actions, world, start: str = "A3", better_than: float = 0.0) -> Verdict:
+def check_gait(actions, world, start: str = "A3", better_than: float = 0.0, *,
+               lesson: str = "00") -> Verdict:
     """Check a list of actions that should walk a forward gait from ``start``.
 
     The actions must be possible moves, must come back to ``start`` (a gait is a
@@ -218,7 +229,7 @@ def check_gait(actions, world, start: str = "A3", better_than: float = 0.0) -> V
                             "ground, and the arm should travel back through the air."])
         return [f"walked: {walk}", f"reward per step: {per_step:.2f}"]
 
-    return _report(name, body)
+    return _report(name, body, lesson, design=True)
 
 
 def _as_action(a) -> int:
@@ -232,68 +243,6 @@ def _as_action(a) -> int:
 
 
 # --- lesson 01: a model of the rewards -----------------------------------------------------
-
-
-def check_reward_model(model, measured, *, show: int = 5, tolerance: float = 2.0) -> Verdict:
-    """Compare a student's reward model with the measured table.
-
-    A model is good enough when the best gait it predicts really moves the
-    robot forward: planned on the model, walked on the measured table. The
-    feedback also says how many moves have the right sign (forward, backward
-    or nothing) and lists the moves that disagree most.
-
-    Args:
-        model: the student's GridWorld.
-        measured: the measured table (a GridWorld, or a CrawlerSim's noise-free table).
-        show: how many disagreeing moves to list.
-        tolerance: rewards within this many ticks of 0 count as "nothing" when the
-            signs are compared (sensor noise makes the zeros of a measured table ±1).
-    """
-    from crawlerlib.learning.evaluation import best_gait
-    from crawlerlib.lessons.text import cycle_reward
-
-    name = "reward model"
-    real = as_gridworld(measured)
-
-    def body():
-        if _is_stub_value(model):
-            raise _Outcome([f"{TODO} {name}: not done yet — build your model: "
-                            "my_model = cl.GridWorld(5, 5) and my_model.set_reward(...)."])
-        grid = as_gridworld(model)
-        if (getattr(grid, "rows", None), getattr(grid, "cols", None)) != (real.rows, real.cols):
-            raise _Outcome([f"{FAIL} {name}: your model is not a {real.rows} × {real.cols} GridWorld."])
-        mine, truth, valid = grid.expected_rewards, real.expected_rewards, real.valid
-        if not np.any(mine[valid]):
-            raise _Outcome([f"{TODO} {name}: not done yet — every reward of your model is 0. "
-                            "Set the rewards of the moves that push the robot (set_reward)."])
-        def sign(x):
-            return np.where(np.abs(x) <= tolerance, 0, np.sign(x))
-
-        agree = sign(mine) == sign(truth)
-        share = agree[valid].mean()
-        planned = best_gait(grid)
-        walked = cycle_reward(real, planned.cells)
-        best = best_gait(real)
-        lines = [f"right sign (forward / backward / nothing) on {share:.0%} of the possible moves "
-                 f"(within ±{tolerance:g} ticks counts as nothing).",
-                 f"your model's best gait: {planned}",
-                 f"  walked on the robot's table it earns {walked:.2f} per step "
-                 f"(the best gait there: {best.reward_per_step:.2f}).",
-                 ]
-        wrong = [(abs(mine[s, a] - truth[s, a]), s, a) for s, a in zip(*np.nonzero(valid & ~agree))]
-        if wrong:
-            lines.append("moves whose sign disagrees most (cell, move: yours / measured):")
-            for _, s, a in sorted(wrong, reverse=True)[:show]:
-                lines.append(f"  {real.label(s)} {Action(a).name:<5}: {mine[s, a]:g} / {truth[s, a]:g}")
-        if walked <= 0:
-            raise _Outcome([f"{FAIL} {name}: the gait your model plans does not move the real robot "
-                            "forward."] + [f"  {x}" for x in lines] +
-                           ["  hint: which moves pull the body forward? The tip must be on the ground "
-                            "(the lower rows) while the forearm folds back; and the robot must lift "
-                            "the arm before it reaches forward again."])
-        return lines
-
-    return _report(name, body)
 
 
 # --- lesson 02: value iteration -------------------------------------------------------------
@@ -389,7 +338,7 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
                              "don't change the V you were given: make a new array for the new values.")
         return ["new V(s) = max over possible a of [ R(s, a) + γ · V(s') ]."]
 
-    return _report(name, body)
+    return _report(name, body, "02")
 
 
 def check_smallest_gamma(gamma, world, best=None, step: float = 0.05, start="A0") -> Verdict:
@@ -428,7 +377,7 @@ def check_smallest_gamma(gamma, world, best=None, step: float = 0.05, start="A0"
                     " the robot is still too near-sighted: try higher values.")
         raise _wrong(name, f"γ on a grid of {step:g}", answer, g, hint)
 
-    return _report(name, body)
+    return _report(name, body, "02")
 
 
 # --- lesson 03: Q-learning ------------------------------------------------------------------
@@ -493,7 +442,7 @@ def check_td_update(fn: Callable) -> Verdict:
             if np.array_equal(Q, before) and not np.isclose(expected, before[s, a]):
                 raise _wrong(name, case, f"Q[{s}, {a}] = {expected:.4g}", f"Q unchanged (Q[{s}, {a}] = "
                              f"{before[s, a]:.4g})", "change the table in place: Q[s, a] += alpha * "
-                             "td_error (assigning to a new variable does not change Q).")
+                             "td_error (assigning to a new variable does not change Q).", secret=True)
             changed = np.argwhere(~np.isclose(Q, before))
             others = [tuple(int(i) for i in ij) for ij in changed if tuple(ij) != (s, a)]
             if others:
@@ -504,17 +453,17 @@ def check_td_update(fn: Callable) -> Verdict:
                 hint = _diagnose(Q[s, a], variants, "new Q(s, a) = Q(s, a) + α · (r + γ · max_a' "
                                  "Q(s', a') − Q(s, a)).")
                 raise _wrong(name, case, f"Q[{s}, {a}] = {expected:.4g}", f"Q[{s}, {a}] = {Q[s, a]:.4g}",
-                             hint)
+                             hint, secret=True)
             delta = _number(name, case, returned, "the TD error δ (a number)")
             if not np.isclose(delta, right):
                 hint = ("your δ has the wrong sign: target − old value." if np.isclose(delta, -right)
                         else "return δ = r + γ·max Q(s', ·) − Q(s, a), computed *before* the update."
                         if not np.isclose(delta, r + gamma * before[s2].max() - expected)
                         else "you computed δ after changing Q(s, a): compute it first, then update.")
-                raise _wrong(name, case, f"δ = {right:.4g}", f"{delta:.4g}", hint)
+                raise _wrong(name, case, f"δ = {right:.4g}", f"{delta:.4g}", hint, secret=True)
         return ["δ = r + γ·max_a' Q(s', a') − Q(s, a);  Q(s, a) ← Q(s, a) + α·δ."]
 
-    return _report(name, body)
+    return _report(name, body, "03")
 
 
 def check_sarsa_update(fn: Callable) -> Verdict:
@@ -538,7 +487,7 @@ def check_sarsa_update(fn: Callable) -> Verdict:
             expected = before[s, a] + alpha * right
             if np.array_equal(Q, before):
                 raise _wrong(name, case, f"Q[{s}, {a}] = {expected:.4g}", "Q unchanged",
-                             "change the table in place: Q[s, a] += alpha * td_error.")
+                             "change the table in place: Q[s, a] += alpha * td_error.", secret=True)
             if not np.isclose(Q[s, a], expected):
                 old = before[s, a]
                 hint = _diagnose(Q[s, a], {
@@ -555,14 +504,14 @@ def check_sarsa_update(fn: Callable) -> Verdict:
                         old + alpha * (r + gamma * before[s2, a] - old),
                 }, "new Q(s, a) = Q(s, a) + α · (r + γ · Q(s', a') − Q(s, a)).")
                 raise _wrong(name, case, f"Q[{s}, {a}] = {expected:.4g}", f"Q[{s}, {a}] = {Q[s, a]:.4g}",
-                             hint)
+                             hint, secret=True)
             delta = _number(name, case, returned, "the TD error δ (a number)")
             if not np.isclose(delta, right):
                 raise _wrong(name, case, f"δ = {right:.4g}", f"{delta:.4g}",
-                             "return δ = r + γ·Q(s', a') − Q(s, a), computed before the update.")
+                             "return δ = r + γ·Q(s', a') − Q(s, a), computed before the update.", secret=True)
         return ["δ = r + γ·Q(s', a') − Q(s, a), with a' the action actually taken next."]
 
-    return _report(name, body)
+    return _report(name, body, "06")
 
 
 # --- lesson 04: exploration -----------------------------------------------------------------
@@ -648,7 +597,7 @@ def check_epsilon_greedy(fn: Callable) -> Verdict:
                          "mean UP.")
         return notes
 
-    return _report(name, body)
+    return _report(name, body, "04")
 
 
 def check_softmax(fn: Callable) -> Verdict:
@@ -694,7 +643,7 @@ def check_softmax(fn: Callable) -> Verdict:
                 raise _wrong(name, case, want, got, hint)
         return ["a low temperature is nearly greedy, a high one nearly random."]
 
-    return _report(name, body)
+    return _report(name, body, "04")
 
 
 # --- lesson 05: the robot -------------------------------------------------------------------
@@ -736,10 +685,10 @@ def check_greedy_action(fn: Callable) -> Verdict:
                             "-inf first.")
                 else:
                     hint = "among the actions with mask 1, return the one with the highest value."
-                raise _wrong(name, case, f"{want} ({Action(want).name})", got, hint)
+                raise _wrong(name, case, f"{want} ({Action(want).name})", got, hint, secret=True)
         return ["the robot never tries a move beyond a joint's limit."]
 
-    return _report(name, body)
+    return _report(name, body, "05")
 
 
 def check_parse_reply(fn: Callable) -> Verdict:
@@ -782,7 +731,7 @@ def check_parse_reply(fn: Callable) -> Verdict:
                 raise _wrong(name, case, want, (x, y, reward), hint)
         return ["a reward byte 0xFA is −6 ticks: the robot was pushed back."]
 
-    return _report(name, body)
+    return _report(name, body, "05")
 
 
 # --- lesson 07: features -------------------------------------------------------------------
@@ -827,13 +776,14 @@ def check_linear_value(fn: Callable) -> Verdict:
                 raise _wrong(name, case, want, got, hint)
         return ["Q(s, a) = w_a · φ(s): with tile coding, a sum of one weight per tiling."]
 
-    return _report(name, body)
+    return _report(name, body, "07")
 
 
 # --- a question with an answer --------------------------------------------------------------
 
 
-def check_answer(answer, expected, *, name: str = "answer", choices=None, hints=None) -> Verdict:
+def check_answer(answer, expected, *, name: str = "answer", choices=None, hints=None,
+                 lesson: str = "00") -> Verdict:
     """Check a short answer (a number, a word, a choice) against ``expected``.
 
     Args:
@@ -858,7 +808,7 @@ def check_answer(answer, expected, *, name: str = "answer", choices=None, hints=
         if not ok:
             allowed = f" (one of {', '.join(map(repr, choices))})" if choices else ""
             hint = (hints or {}).get(got, "look again at the output above.")
-            raise _wrong(name, "your answer" + allowed, expected, answer, hint)
+            raise _wrong(name, "your answer" + allowed, expected, answer, hint, secret=True)
         return []
 
-    return _report(name, body)
+    return _report(name, body, lesson)

@@ -13,7 +13,7 @@ import nbformat
 import pytest
 
 from crawlerlib.lessons import authoring
-from crawlerlib.lessons.checks import PASS, TODO
+from crawlerlib.lessons.checks import PASS, TODO, VERDICT_MIMETYPE
 
 NOTEBOOKS = authoring.notebooks_dir()
 SOURCES = sorted((NOTEBOOKS / "src").glob("[0-9][0-9]_*.py"))
@@ -26,6 +26,22 @@ def ids(paths):
 
 def read(path):
     return nbformat.read(path, as_version=4)
+
+
+def output_text(cell) -> str:
+    """What a cell showed as text: printed streams and displayed verdicts (their text/plain)."""
+    parts = []
+    for o in cell.outputs:
+        if o.get("output_type") == "stream":
+            parts.append(o.get("text", ""))
+        elif "data" in o:
+            parts.append(o["data"].get("text/plain", ""))
+    return "".join(parts)
+
+
+def verdicts(cell) -> list[dict]:
+    """The verdict records (the grading mimetype) a check cell displayed."""
+    return [o["data"][VERDICT_MIMETYPE] for o in cell.outputs if VERDICT_MIMETYPE in o.get("data", {})]
 
 
 def test_every_lesson_has_source_solution_and_student_version():
@@ -63,8 +79,12 @@ def test_solution_is_executed_and_every_check_passes(solution):
     checks = [code[i + 1] for i, c in enumerate(code) if authoring.EXERCISE in c.metadata.get("tags", [])]
     assert checks, "a lesson has at least one exercise"
     for cell in checks:
-        text = "".join(o.get("text", "") for o in cell.outputs)
+        text = output_text(cell)
         assert text.startswith(PASS), f"the check after an exercise did not pass:\n{cell.source}\n{text}"
+        records = verdicts(cell)
+        assert records and all(r["passed"] for r in records), "a check displays a verdict record"
+        assert re.fullmatch(r"\d\d\.[a-z0-9_'.()-]+", records[0]["exercise"]) \
+            and records[0]["exercise"][:2] == solution.name[:2], records[0]["exercise"]
 
 
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=ids(SOLUTIONS))
@@ -107,8 +127,9 @@ def test_student_version_runs_and_every_check_says_not_done(solution, tmp_path):
     for i, cell in enumerate(code):
         assert not any(o.get("output_type") == "error" for o in cell.outputs), cell.source
         if i and authoring.EXERCISE in code[i - 1].metadata.get("tags", []):
-            text = "".join(o.get("text", "") for o in cell.outputs)
+            text = output_text(cell)
             assert text.startswith(TODO) and "not done yet" in text, f"{cell.source}\n{text}"
+            assert [r["passed"] for r in verdicts(cell)] == [False]
 
 
 # --- the generator itself ------------------------------------------------------------------
