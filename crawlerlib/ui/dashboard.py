@@ -47,6 +47,7 @@ from crawlerlib.ui.environments import (
     PoseDrawer,
     serial_ports,
 )
+from crawlerlib.ui.events import KeyArea
 from crawlerlib.ui.runner import Runner
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
@@ -67,8 +68,6 @@ TABS = ("Policy", "Algorithm", "Human trainer", "Environment", "Files")
 #: What to try when learning gets stuck, shown under the speed slider.
 STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimistic, Algorithm tab) "
               "and press Reset.")
-KEYS = {"w": Action.UP, "s": Action.DOWN, "a": Action.LEFT, "d": Action.RIGHT, "g": "greedy",
-        "i": Action.UP, "k": Action.DOWN, "j": Action.LEFT, "l": Action.RIGHT}
 
 
 def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
@@ -254,9 +253,8 @@ class LearningDashboard:
                                                layout=widgets.Layout(width="90px"))
                              for a, arrow in zip(Action, "↑↓←→")}
         self.greedy_button = widgets.Button(description="Greedy", layout=widgets.Layout(width="90px"))
-        self.keys_field = widgets.Text(placeholder="click here, then type w a s d (g: greedy)",
-                                       description="keys", continuous_update=True,
-                                       layout=widgets.Layout(width="340px"))
+        self.keys_hint = widgets.HTML('<span style="color:#616161">or point the mouse at the robot and '
+                                      'press ← ↑ → ↓ or W A S D (G: greedy)</span>')
         self.record_toggle = widgets.ToggleButton(description="Record", icon="circle",
                                                   tooltip="record the moves as a demonstration")
         self.replay_button = widgets.Button(description="Replay into learner", icon="repeat",
@@ -280,6 +278,7 @@ class LearningDashboard:
         self.load_q_button = widgets.Button(description="Load Q", icon="folder-open")
         # Views
         self.robot_view = widgets.HTML()
+        self.key_area = KeyArea([self.robot_view], self._on_key)
         self.reward_plot = widgets.HTML()
         self.gait_view = widgets.HTML()
 
@@ -296,7 +295,7 @@ class LearningDashboard:
                                         self.move_buttons[Action.RIGHT]]),
                           widgets.HBox([widgets.HTML(layout=widgets.Layout(width="94px")),
                                         self.move_buttons[Action.DOWN]]),
-                          self.keys_field,
+                          self.keys_hint,
                           widgets.HBox([self.record_toggle, self.replay_button, self.demo_label])]),
             widgets.VBox([self.environment_buttons,
                           widgets.HBox([self.port_dropdown, self.refresh_ports_button, self.baud_dropdown]),
@@ -310,7 +309,7 @@ class LearningDashboard:
         controls = widgets.HBox([self.start_button, self.pause_button, self.step_button, self.reset_button,
                                  self.learning_toggle])
         settings = widgets.VBox([widgets.HBox([self.speed_slider, self.episode_steps]), self.hint])
-        pictures = widgets.HBox([widgets.VBox([self.robot_view, self.reward_plot, self.gait_view]),
+        pictures = widgets.HBox([widgets.VBox([self.key_area.widget, self.reward_plot, self.gait_view]),
                                  self.editor.widget])
         self.widget = widgets.VBox([controls, settings, self.counter, self.status, tabs, pictures])
         self._add_classes()
@@ -329,7 +328,7 @@ class LearningDashboard:
                  "cl-evaluate": self.evaluate_button, "cl-algorithm": self.algorithm_dropdown,
                  "cl-alpha": self.alpha_slider, "cl-gamma": self.gamma_slider,
                  "cl-lambda": self.lambda_slider, "cl-initial": self.initial_field,
-                 "cl-move-greedy": self.greedy_button, "cl-keys": self.keys_field,
+                 "cl-move-greedy": self.greedy_button,
                  "cl-record": self.record_toggle, "cl-replay": self.replay_button,
                  "cl-environment": self.environment_buttons, "cl-port": self.port_dropdown,
                  "cl-baud": self.baud_dropdown, "cl-connect": self.connect_button,
@@ -366,7 +365,6 @@ class LearningDashboard:
         for action, button in self.move_buttons.items():
             button.on_click(lambda _, a=action: self._guard(self.push, a))
         self.greedy_button.on_click(lambda _: self._guard(self.push, "greedy"))
-        self.keys_field.observe(self._on_keys, "value")
         self.record_toggle.observe(lambda c: self.record(c["new"]), "value")
         self.replay_button.on_click(lambda _: self._guard(self.replay_demonstration))
         self.environment_buttons.observe(self._on_environment_button, "value")
@@ -643,14 +641,9 @@ class LearningDashboard:
         if not self.runner.running:
             self.step()
 
-    def _on_keys(self, change) -> None:
-        text = change["new"]
-        if not text:
-            return
-        for key in text.lower():
-            if key in KEYS:
-                self._guard(self.push, KEYS[key])
-        self.keys_field.value = ""
+    def _on_key(self, action) -> None:
+        """A key pressed over the key area (the robot): a move for the human trainer."""
+        self._guard(self.push, action)
 
     def record(self, on: bool = True) -> None:
         """Start (or stop) recording a demonstration: every step from now on is kept."""

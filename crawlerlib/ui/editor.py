@@ -3,8 +3,8 @@
 ``cl.ui.RewardEditor(world)`` draws the grid like the Teachingbox editor (the
 paper's Fig. 5): in every cell its Up / Left / Right / Down rewards, column
 letters and row numbers, walls, terminal (T) and start (S) cells, and the
-robot's current cell in yellow. Click a cell in the picker to select it, then
-edit its four rewards, its walls and its flags. The Q-values tab (Fig. 4)
+robot's current cell in yellow. Click a cell of the drawing (or choose it in
+the drop-down) to select it, then edit its four rewards, its walls and its flags. The Q-values tab (Fig. 4)
 shows four Q-values per cell and the greedy arrow, with the learned and the
 best gait drawn on top. In live mode, every reward the robot observes is
 written into the cell it came from, so the robot's reward table fills in as it
@@ -26,6 +26,7 @@ from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import best_gait, greedy_cycle
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
+from crawlerlib.ui.events import CellClicks
 from crawlerlib.ui.runner import Throttle
 from crawlerlib.worlds.actions import N_ACTIONS, Action
 from crawlerlib.worlds.gridworld import GridWorld, as_gridworld
@@ -33,8 +34,6 @@ from crawlerlib.worlds.labels import cell_label, parse_cell
 
 #: The editor shows the four rewards in the Teachingbox order.
 EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
-#: Grids up to this many cells get a clickable cell picker (bigger ones a drop-down only).
-PICKER_LIMIT = 144
 VIEWS = (("Rewards", "rewards"), ("Q-values", "q"))
 
 
@@ -78,7 +77,7 @@ class RewardEditor:
         live: start in live mode: rewards not yet observed are drawn pale
             (use :meth:`watch` or :meth:`record` to feed it).
         cell: cell size in pixels (default: fits the grid in about 560 px).
-        editing: show the editing panel (cell picker, fields, size, files); the
+        editing: show the editing panel (cell drop-down, fields, size, files) and pick cells by click; the
             dashboard's live table leaves it out.
 
     Attributes:
@@ -155,7 +154,8 @@ class RewardEditor:
         self.save_button = widgets.Button(description="save", icon="save",
                                           layout=widgets.Layout(width="80px"))
         self.status = widgets.HTML()
-        self.picker = widgets.GridBox()
+        self.clicks = CellClicks(self.picture, lambda: (self.world.rows, self.world.cols, self.cell),
+                                 lambda label: self._guard(self.select, label)) if editing else None
 
         self.view_buttons.observe(lambda change: self.redraw(), "value")
         self.learned_box.observe(lambda change: self.redraw(), "value")
@@ -184,7 +184,7 @@ class RewardEditor:
         ])
         size_panel = widgets.HBox([self.rows_field, self.cols_field, self.resize_button])
         file_panel = widgets.HBox([self.path_field, self.load_button, self.save_button])
-        side = widgets.VBox([self.picker, cell_panel, size_panel, file_panel])
+        side = widgets.VBox([cell_panel, size_panel, file_panel])
         self.widget = widgets.VBox([
             widgets.HBox([self.view_buttons, self.learned_box, self.best_box]),
             widgets.HBox([self.picture, side] if editing else [self.picture]),
@@ -200,7 +200,7 @@ class RewardEditor:
                  "cl-terminal": self.terminal_box, "cl-start-here": self.start_button,
                  "cl-rows": self.rows_field, "cl-cols": self.cols_field, "cl-resize": self.resize_button,
                  "cl-file": self.path_field, "cl-load": self.load_button, "cl-save": self.save_button,
-                 "cl-editor-status": self.status, "cl-picker": self.picker}
+                 "cl-editor-status": self.status}
         for action in EDITOR_ORDER:
             named[f"cl-reward-{action.name.lower()}"] = self.reward_fields[action]
             named[f"cl-wall-{action.name.lower()}"] = self.wall_boxes[action]
@@ -208,7 +208,7 @@ class RewardEditor:
             widget.add_class(name)
 
     def _rebuild_for_size(self) -> None:
-        """Picker buttons, drop-down options and size fields for the world's current size."""
+        """Drop-down options and size fields for the world's current size."""
         world = self.world
         labels = world.labels
         self._filling = True
@@ -217,21 +217,6 @@ class RewardEditor:
             self.rows_field.value, self.cols_field.value = world.rows, world.cols
         finally:
             self._filling = False
-        if world.n_states <= PICKER_LIMIT:
-            buttons = []
-            for label in labels:
-                button = widgets.Button(description=label, tooltip=f"select {label}",
-                                        layout=widgets.Layout(width="40px", height="26px", padding="0"))
-                button.on_click(lambda _, lab=label: self._guard(self.select, lab))
-                button.add_class("cl-pick")
-                button.add_class(f"cl-pick-{label}")
-                buttons.append(button)
-            self.picker.children = buttons
-            self.picker.layout = widgets.Layout(grid_template_columns=f"repeat({world.cols}, 40px)",
-                                                grid_gap="2px", margin="0 0 8px 0")
-        else:
-            self.picker.children = []
-        self._picker_buttons = dict(zip(labels, self.picker.children))
         self.observed = np.zeros((world.n_states, N_ACTIONS), dtype=bool)
 
     def _repr_mimebundle_(self, **kwargs):
@@ -272,11 +257,8 @@ class RewardEditor:
     def select(self, cell) -> str:
         """Select a cell (``"B3"``, ``(row, col)`` or index); its values fill the fields."""
         row, col = parse_cell(cell, self.world.rows, self.world.cols)
-        previous, self.selected = self.selected, cell_label(row, col)
+        self.selected = cell_label(row, col)
         self._fill_fields()
-        for label, button in self._picker_buttons.items():
-            if label in (previous, self.selected):
-                button.button_style = "info" if label == self.selected else ""
         self.status.value = f"cell {self.selected} selected"
         self.redraw()
         return self.selected

@@ -5,7 +5,10 @@ arrows after every Bellman sweep, the largest change of V per sweep (the
 Bellman residual, on a log scale: it shrinks by about γ per sweep), and the
 gait the greedy policy walks compared with the best gait. Click *sweep* for
 one sweep, *play* to keep sweeping, move γ to start again with another
-discount. ``run(n)`` does ``n`` sweeps without a browser.
+discount. Click a cell of the drawing to see its Bellman backup: the value of
+each move (its reward plus γ times the value of the cell it leads to) and the
+best of them. ``run(n)`` does ``n`` sweeps without a browser; ``select("B3")``
+picks a cell.
 """
 
 from __future__ import annotations
@@ -18,6 +21,9 @@ from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.planning import value_iteration_sweeps
 from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, _as_gridworld
+from crawlerlib.ui.events import CellClicks
+from crawlerlib.worlds.actions import Action
+from crawlerlib.worlds.labels import cell_label, parse_cell
 
 
 class ValueIterationStepper:
@@ -46,6 +52,7 @@ class ValueIterationStepper:
         if cell is not None:
             check_number("cell", cell, 0, low_open=True)
         self.cell = cell
+        self.selected: str | None = None
         self._best = BestGaitCache()
         self._ticking = False
         self._build(gamma)
@@ -64,6 +71,9 @@ class ValueIterationStepper:
         self.residual_plot = widgets.HTML()
         self.gait_view = widgets.HTML()
         self.status = widgets.HTML()
+        self.backup = widgets.HTML("click a cell to see how its value is made")
+        self.clicks = CellClicks(self.picture, lambda: (self.world.rows, self.world.cols, self.cell),
+                                 self.select)
         self.sweep_button.on_click(lambda _: self.sweep())
         self.reset_button.on_click(lambda _: self.reset())
         self.play.observe(self._on_tick, "value")
@@ -71,13 +81,14 @@ class ValueIterationStepper:
         controls = widgets.HBox([self.sweep_button, self.play, self.reset_button, self.gamma_slider])
         self.widget = widgets.VBox([controls, self.status,
                                     widgets.HBox([self.picture,
-                                                  widgets.VBox([self.residual_plot, self.gait_view])])])
+                                                  widgets.VBox([self.residual_plot, self.gait_view,
+                                                                self.backup])])])
         # Stable CSS classes for browser tests and custom styles (the visible texts may change).
         for name, widget in {"cl-vi-stepper": self.widget, "cl-sweep": self.sweep_button,
                              "cl-play": self.play, "cl-vi-reset": self.reset_button,
                              "cl-vi-gamma": self.gamma_slider, "cl-vi-status": self.status,
                              "cl-vi-picture": self.picture, "cl-residual-plot": self.residual_plot,
-                             "cl-vi-gait-bars": self.gait_view}.items():
+                             "cl-vi-gait-bars": self.gait_view, "cl-vi-backup": self.backup}.items():
             widget.add_class(name)
 
     def _repr_mimebundle_(self, **kwargs):
@@ -138,6 +149,34 @@ class ValueIterationStepper:
         """The world's best gait."""
         return self._best(self.world)
 
+    def select(self, cell) -> str:
+        """Pick a cell (``"B3"``, ``(row, col)`` or index): outline it and explain its value."""
+        row, col = parse_cell(cell, self.world.rows, self.world.cols)
+        self.selected = cell_label(row, col)
+        self.redraw()
+        return self.selected
+
+    def backup_text(self) -> str:
+        """The selected cell's Bellman backup in words (empty when no cell is selected)."""
+        if self.selected is None:
+            return ""
+        row, col = parse_cell(self.selected, self.world.rows, self.world.cols)
+        state = row * self.world.cols + col
+        if self.world.terminal[row, col]:
+            return f"{self.selected} is terminal: its value stays 0"
+        if self.Q is None:
+            return f"{self.selected}: V = 0 before the first sweep; press sweep"
+        values = np.asarray(self.Q, dtype=float).reshape(-1, len(Action))[state]
+        possible = np.asarray(self.world.valid, bool).reshape(-1, len(Action))[state]
+        moves = [(Action(a).name, float(values[a])) for a in range(len(Action)) if possible[a]]
+        if not moves:
+            return f"{self.selected}: no move is possible, V = 0"
+        best = max(value for _, value in moves)
+        parts = ", ".join(f"<b>{name} {value:.2f}</b>" if value == best else f"{name} {value:.2f}"
+                          for name, value in moves)
+        return (f"{self.selected} after sweep {len(self.history)}: V = {best:.2f}, the best of {parts} "
+                f"(each: its reward + γ × V of the cell it leads to)")
+
     # --- drawing ---------------------------------------------------------------------------
 
     def _on_tick(self, change) -> None:
@@ -151,7 +190,9 @@ class ValueIterationStepper:
     def redraw(self) -> None:
         gait, best = self.gait(), self.best()
         gaits = {"greedy": gait, "best": best} if gait is not None else {"best": best}
-        self.picture.value = svg.state_values(self.V, self.world, Q=self.Q, gaits=gaits, cell=self.cell)
+        self.picture.value = svg.state_values(self.V, self.world, Q=self.Q, gaits=gaits, cell=self.cell,
+                                              selected=self.selected)
+        self.backup.value = self.backup_text() or "click a cell to see how its value is made"
         self.residual_plot.value = svg.line_chart(
             [(self.residuals, svg.GAIT_COLORS[0], "largest change of V")], log=True,
             title=f"sweep {len(self.history)} · Bellman residual (log scale)")

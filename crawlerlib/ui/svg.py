@@ -34,12 +34,18 @@ GAIT_COLORS = ("#1565c0", "#2e7d32", "#ef6c00", "#6a1b9a")
 
 # --- small reusable helpers ------------------------------------------------------------------
 
-def document(width: float, height: float, body: str | Sequence[str], title: str = "") -> str:
-    """Wrap SVG shapes in an ``<svg>`` element of the given size (pixels)."""
+def document(width: float, height: float, body: str | Sequence[str], title: str = "",
+             block: bool = False) -> str:
+    """Wrap SVG shapes in an ``<svg>`` element of the given size (pixels).
+
+    ``block``: displayed as a block, so the drawing starts exactly at its widget's top
+    left corner (clicks on a grid are mapped to cells from there, :func:`cell_at`).
+    """
     shapes = body if isinstance(body, str) else "".join(body)
     heading = f"<title>{escape(title)}</title>" if title else ""
+    style = FONT + (";display:block" if block else "")
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
-            f'viewBox="0 0 {width:.0f} {height:.0f}" style="{FONT}">{heading}{shapes}</svg>')
+            f'viewBox="0 0 {width:.0f} {height:.0f}" style="{style}">{heading}{shapes}</svg>')
 
 
 def escape(text: object) -> str:
@@ -174,6 +180,21 @@ class _Grid:
         return ((x + c / 2, y + f + 1), (x + c / 2, y + c - 3), (x + inset, mid), (x + c - inset, mid))
 
 
+def cell_at(x: float, y: float, rows: int, cols: int, *, cell: float | None = None) -> str | None:
+    """The label of the cell at pixel ``(x, y)`` of a grid drawing (``None``: not on a cell).
+
+    ``rows``, ``cols`` and ``cell`` are those the drawing was made with
+    (:func:`reward_table`, :func:`q_values`, :func:`state_values`); ``(x, y)`` is measured
+    from the drawing's top left corner, as ipyevents' ``relativeX`` / ``relativeY``.
+    """
+    grid = _Grid(rows, cols, cell)
+    col = math.floor((x - grid.left) / grid.cell)
+    row = math.floor((y - grid.top) / grid.cell)
+    if 0 <= row < rows and 0 <= col < cols:
+        return f"{column_letters(col)}{row}"
+    return None
+
+
 def _cell_index(cell, rows: int, cols: int) -> tuple[int, int] | None:
     if cell is None:
         return None
@@ -304,7 +325,7 @@ def _finish(grid: _Grid, fills: list[str], cells: list[str], world, gaits, selec
     shapes, legend = _gaits(grid, gaits, grid.rows, grid.cols)
     parts = [_STYLE, grid.axes(), *fills, grid.lines(), walls, shapes, *cells,
              _selection(grid, selected), legend]
-    return document(grid.width, grid.height, parts, title)
+    return document(grid.width, grid.height, parts, title, block=True)
 
 
 def _background(grid: _Grid) -> str:

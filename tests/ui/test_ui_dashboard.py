@@ -48,6 +48,11 @@ def arm(svg_text: str) -> str:
     return re.search(r'class="arm" points="([^"]+)"', svg_text).group(1)
 
 
+def press(dashboard, key, **modifiers):
+    """A synthetic ipyevents keydown over the dashboard's key area."""
+    dashboard.key_area.handle({"type": "keydown", "event": "keydown", "key": key, **modifiers})
+
+
 def current_cell(dashboard) -> str | None:
     root = ET.fromstring(dashboard.editor.picture.value)
     cells = [g.get("data-cell") for g in root.findall(".//s:g[@data-cell]", NS)
@@ -134,8 +139,8 @@ def test_human_trainer_buttons_move_the_robot_and_the_learner_watches(dashboards
     assert current_cell(d) == "A3"
     assert arm(d.robot_view.value) != arm(picture)  # the stand-in robot's arm moved down
     assert d.Q[world.state_index("A2"), A.DOWN] == pytest.approx(0.5 * 9)  # Q-learning watched
-    d.keys_field.value = "d"  # RIGHT from A3: +17
-    assert d.keys_field.value == "" and d.env.label(d.env.state) == "B3"
+    press(d, "d")  # RIGHT from A3: +17
+    assert d.env.label(d.env.state) == "B3"
     d.greedy_button.click()
     assert d.experiment.total_steps == 5 and "c62828" not in d.status.value
 
@@ -165,8 +170,8 @@ def test_record_and_replay_a_demonstration(dashboards):
     d = dashboards(world, seed=7, alpha=1.0, gamma=0.5)
     d.learning_toggle.value = False  # watch only: the demonstration teaches later
     d.record_toggle.value = True
-    for key in "sssdsaw":  # A0 ↓ A1 ↓ A2 ↓ A3 → B3 ↓ B4 ← A4 ↑ A3
-        d.keys_field.value = key
+    for key in ("s", "ArrowDown", "S", "d", "s", "a", "ArrowUp"):  # A0↓A1↓A2↓A3→B3↓B4←A4↑A3
+        press(d, key)
     d.record_toggle.value = False
     assert len(d.demonstration) == 7 and "7 steps" in d.demo_label.value
     assert not d.Q.values.any()
@@ -396,7 +401,8 @@ def all_classes(widget) -> set[str]:
 BROWSER_CLASSES = ("cl-dashboard", "cl-counter", "cl-robot", "cl-status", "cl-reward-editor", "cl-tabs",
                    "cl-start", "cl-pause", "cl-step", "cl-learning", "cl-speed", "cl-epsilon", "cl-policy",
                    "cl-move-up", "cl-move-down", "cl-move-left", "cl-move-right", "cl-environment",
-                   "cl-port", "cl-connect", "cl-disconnect", "cl-environment-status")
+                   "cl-port", "cl-connect", "cl-disconnect", "cl-environment-status", "cl-key-area",
+                   "cl-key-status")
 
 
 def test_stable_css_classes_for_the_browser_tests(dashboards):
@@ -495,3 +501,24 @@ def test_a_refused_argument_leaves_the_previous_dashboard_open(dashboards):
 def test_gamma_up_to_0_999_is_kept_not_clamped(dashboards):
     d = dashboards(CrawlerSim(), gamma=0.995)
     assert d.gamma_slider.value == 0.995 and d.learner.gamma == 0.995
+
+
+def test_keys_over_the_robot_steer_the_human_trainer_and_say_when_they_are_on(dashboards):
+    d = dashboards(cl.recorded_robot(), seed=3)
+    area = d.key_area
+    assert area.events is not None and area.events.source is area.widget
+    assert set(area.events.watched_events) == {"keydown", "mouseenter", "mouseleave"}
+    assert area.events.prevent_default_action  # no page scroll, no JupyterLab shortcut
+    assert "point the mouse at the robot" in area.label.value
+    area.handle({"type": "mouseenter"})
+    assert "keys on" in area.label.value
+    for key in ("ArrowDown", "s", "S"):  # A0 → A1 → A2 → A3
+        press(d, key)
+    assert d.env.label(d.env.state) == "A3" and d.policy_dropdown.value == "Human trainer"
+    d.key_area.handle({"type": "keydown", "key": "Ä", "code": "KeyD"})  # W A S D by position
+    assert d.env.label(d.env.state) == "B3"
+    press(d, "s", ctrlKey=True)  # Ctrl+S is not a move
+    press(d, "x")
+    assert d.env.label(d.env.state) == "B3" and d.experiment.total_steps == 4
+    area.handle({"type": "mouseleave"})
+    assert "point the mouse at the robot" in area.label.value

@@ -1,5 +1,6 @@
 """The grid-world editor, driven headless: click, type, and check the world and the picture."""
 
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -28,16 +29,34 @@ def side_texts(group: ET.Element) -> dict[str, str]:
     return out
 
 
+def click(editor, label, dx=0.0, dy=0.0):
+    """A synthetic ipyevents click at the centre of a cell of the drawing (plus dx, dy pixels)."""
+    row, col = cl.worlds.labels.parse_cell(label, editor.world.rows, editor.world.cols)
+    x, y = grid_centre(editor.picture.value, row, col)
+    return editor.clicks.handle({"type": "click", "relativeX": round(x + dx), "relativeY": round(y + dy)})
+
+
+def grid_centre(svg_text, row, col):
+    """The centre of a cell, read from the drawn grid lines (not from the drawing code)."""
+    path = ET.fromstring(svg_text).find(".//s:path[@stroke='#b0bec5']", NS).get("d")
+    xs = sorted({float(v) for v in re.findall(r"M([\d.]+),[\d.]+V", path)})
+    ys = sorted({float(v) for v in re.findall(r"M[\d.]+,([\d.]+)H", path)})
+    return (xs[col] + xs[col + 1]) / 2, (ys[row] + ys[row + 1]) / 2
+
+
 def test_clicking_a_cell_selects_it_and_fills_the_fields():
     editor = RewardEditor(cl.recorded_robot())
     assert editor.selected == "A0"
-    editor._picker_buttons["B3"].click()
+    assert click(editor, "B3") == "B3"
     assert editor.selected == "B3"
-    assert editor._picker_buttons["B3"].button_style == "info"
-    assert editor._picker_buttons["A0"].button_style == ""
     fields = {a: f.value for a, f in editor.reward_fields.items()}
     assert fields == {A.UP: -9, A.LEFT: -8, A.RIGHT: 17, A.DOWN: 20}
     assert "selected" in cell(editor, "B3").get("class")
+    assert click(editor, "C1", dx=-12, dy=12) == "C1"  # anywhere inside the cell
+    assert editor.selected == "C1"
+    assert editor.clicks.handle({"type": "click", "relativeX": 2, "relativeY": 2}) is None  # the margin
+    assert editor.selected == "C1"
+    editor.select("B3")
     assert "selected" not in (cell(editor, "A0").get("class") or "")
     editor.cell_dropdown.value = "D2"
     assert editor.selected == "D2" and editor.reward_fields[A.DOWN].value == 17
@@ -85,13 +104,15 @@ def test_resize_keeps_what_fits():
     assert (new.rows, new.cols) == (4, 6)
     assert np.array_equal(new.rewards[:4, :5], world.rewards[:4])
     assert np.all(new.rewards[:, 5] == 0)
-    assert len(editor.picker.children) == 24 and editor.cell_dropdown.options[-1] == "F3"
+    assert editor.cell_dropdown.options[-1] == "F3"
+    assert click(editor, "F3") == "F3" and editor.selected == "F3"  # clicks follow the new size
     assert len(ET.fromstring(editor.picture.value).findall(".//s:g[@data-cell]", NS)) == 24
 
 
-def test_big_grids_get_a_drop_down_instead_of_the_picker():
+def test_big_grids_are_clicked_and_chosen_in_the_drop_down_too():
     editor = RewardEditor(cl.GridWorld(20, 20))
-    assert editor.picker.children == () and len(editor.cell_dropdown.options) == 400
+    assert len(editor.cell_dropdown.options) == 400
+    assert click(editor, "S18") == "S18" and editor.selected == "S18"
     editor.cell_dropdown.value = "T19"
     assert "selected" in cell(editor, "T19").get("class")
 
@@ -110,7 +131,7 @@ def test_save_and_load_buttons(tmp_path, name):
     assert (other.world.rows, other.world.cols) == (5, 5)
     assert np.array_equal(other.world.rewards, editor.world.rewards)
     assert other.world.walls[2, 2, A.DOWN] and other.world.terminal[4, 4]
-    assert len(other.picker.children) == 25
+    assert len(other.cell_dropdown.options) == 25
 
 
 def test_a_bad_file_shows_its_error_in_the_status_line(tmp_path):
@@ -197,10 +218,6 @@ def test_stable_css_classes_for_the_browser_tests():
     assert "cl-grid-picture" in editor.picture._dom_classes
     assert "cl-cell" in editor.cell_dropdown._dom_classes
     assert "cl-reward-right" in editor.reward_fields[A.RIGHT]._dom_classes
-    picks = {b.description: b._dom_classes for b in editor.picker.children}
-    assert picks["B2"] == ("cl-pick", "cl-pick-B2")
-    editor.resize(2, 3)  # the picker is rebuilt: its buttons keep their classes
-    assert {b.description: b._dom_classes for b in editor.picker.children}["C1"] == ("cl-pick", "cl-pick-C1")
 
 
 def test_a_q_table_of_another_size_is_refused_when_the_editor_is_made():

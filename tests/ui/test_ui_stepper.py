@@ -97,3 +97,31 @@ def test_stable_css_classes_for_the_browser_tests():
 def test_a_wrong_gamma_is_refused_before_the_slider_clamps_it(gamma, allowed):
     with pytest.raises(ValueError, match=f"gamma must be {allowed}"):
         ValueIterationStepper(cl.recorded_robot(), gamma=gamma)
+
+
+def test_clicking_a_cell_shows_its_bellman_backup():
+    world = cl.recorded_robot()
+    stepper = ValueIterationStepper(world, gamma=0.9)
+    centre = svg_cell_centre(stepper, 3, 1)
+    assert stepper.clicks.handle({"type": "click", "relativeX": centre[0], "relativeY": centre[1]}) == "B3"
+    assert stepper.selected == "B3" and "before the first sweep" in stepper.backup.value
+    root = ET.fromstring(stepper.picture.value)
+    assert "selected" in root.find(".//s:g[@data-cell='B3']", NS).get("class")
+    stepper.sweep()  # from V = 0, each move is worth its reward
+    text = stepper.backup.value
+    up, down, left, right = world.rewards[3, 1]
+    assert f"<b>DOWN {down:.2f}</b>" in text and f"UP {up:.2f}" in text and f"LEFT {left:.2f}" in text
+    assert f"V = {max(up, down, left, right):.2f}" in text
+    stepper.sweep()  # now γ × V of the next cell counts
+    q = stepper.Q[3 * world.cols + 1]
+    assert f"V = {q[world.valid[3 * world.cols + 1]].max():.2f}" in stepper.backup.value
+
+
+def svg_cell_centre(stepper, row, col):
+    """A cell's centre, read from the drawn grid lines."""
+    import re
+
+    path = ET.fromstring(stepper.picture.value).find(".//s:path[@stroke='#b0bec5']", NS).get("d")
+    xs = sorted({float(v) for v in re.findall(r"M([\d.]+),[\d.]+V", path)})
+    ys = sorted({float(v) for v in re.findall(r"M[\d.]+,([\d.]+)H", path)})
+    return round((xs[col] + xs[col + 1]) / 2), round((ys[row] + ys[row + 1]) / 2)
