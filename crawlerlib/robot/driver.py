@@ -178,12 +178,12 @@ class RobotLink:
     def query_state(self, *, timeout: float | None = None, retries: int | None = None) -> Reply:
         """``GET_CURRENT_STATE``: where the joints are now. Retried, since asking twice is harmless.
 
-        A reply that came with garbage around it counts only when a second
-        query agrees with it.
+        Only a clean reply counts (nothing but the reply on the line): a reply
+        found among garbage may be a shifted or forged frame, so it is asked
+        again rather than believed, even if two such replies agree.
         """
         retries = self.retries if retries is None else retries
         with self._lock:
-            doubtful: Reply | None = None
             error: RobotError | None = None
             for attempt in range(retries + 1):
                 if attempt:
@@ -194,37 +194,55 @@ class RobotLink:
                 except (RobotTimeout, ProtocolError) as failure:
                     error = failure
                     continue
-                if clean or (doubtful is not None and doubtful.cell == reply.cell):
+                if clean:
                     return reply
-                doubtful, error = reply, None
+                error = None
                 self._dirty = True
             if error is None:
                 error = ProtocolError(
-                    f"The robot's answers on {self.port} came with garbage around them and could "
-                    f"not be confirmed. Check the cable or radio link and the baud rate.")
+                    f"The robot's answers on {self.port} came with garbage around them, so none "
+                    f"of them could be trusted. Check the cable or radio link, the baud rate "
+                    f"and the firmware (does it send anything besides the replies?).")
                 self.stats.protocol_errors += 1
             raise error
 
-    def walk(self, action: int, expected: tuple[int, int] | None = None) -> Reply:
+    def walk(self, action: int, expected: tuple[int, int] | None = None,
+             start: tuple[int, int] | None = None) -> Reply:
         """``WALK_AND_RETURN``: move one joint; returns the robot's new position and reward.
 
         Args:
             action: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``.
-            expected: the ``(row, col)`` the move should reach; a reply that says
-                otherwise is double-checked with a state query.
+            expected: the ``(row, col)`` the move should reach.
+            start: the ``(row, col)`` the robot stood on (a stalled servo stays there).
+
+        The driver never returns a state the robot is not in, or a reward it did
+        not send. A clean reply (nothing else on the line) for ``expected`` or
+        ``start`` is taken as sent. Any other reply is confirmed with a clean
+        state query: a clean reply for another cell that the robot confirms is
+        the truth (a joint pushed by hand); a reply found among garbage for
+        another cell cannot be trusted (it may be a shifted frame, its reward
+        made up) and raises :class:`ProtocolError`, as does a failed confirmation.
 
         Never repeated on failure: the robot may have moved. After an error,
         :meth:`query_state` tells where it is.
         """
         frame = protocol.walk_frame(action)
+        plausible = {tuple(c) for c in (expected, start) if c is not None}
         with self._lock:
             reply, clean = self._exchange(frame, protocol.WALK_AND_RETURN)
-            if clean and (expected is None or reply.cell == tuple(expected)):
+            if clean and (expected is None or reply.cell in plausible):
                 return reply
-            # Found among garbage, or somewhere unexpected: ask the robot where it is.
             self._dirty = self._dirty or not clean
             self.stats.confirmations += 1
-            check = self.query_state()
+            try:
+                check = self.query_state()
+            except RobotError as error:
+                self.stats.protocol_errors += 1
+                raise ProtocolError(
+                    f"The reply to WALK_AND_RETURN (x={reply.x}, y={reply.y}, reward "
+                    f"{reply.reward}) needed confirming, but asking the robot where it is "
+                    f"failed too ({error}). The step is lost; reset() asks the robot again."
+                ) from None
             if check.cell != reply.cell:
                 self.stats.protocol_errors += 1
                 raise ProtocolError(
@@ -232,6 +250,13 @@ class RobotLink:
                     f"then reported x={check.x}, y={check.y}: the reply was damaged on the way, "
                     f"so its reward cannot be trusted either. The step is lost; reset() asks the "
                     f"robot where it is.")
+            if not clean and expected is not None and reply.cell not in plausible:
+                self.stats.protocol_errors += 1
+                raise ProtocolError(
+                    f"The reply to WALK_AND_RETURN came with garbage around it and names a cell "
+                    f"(x={reply.x}, y={reply.y}) the move cannot reach: it may be a shifted or "
+                    f"forged frame, so its reward cannot be trusted. The robot is at x={check.x}, "
+                    f"y={check.y}; the step is lost.")
             return reply
 
     def set_servo_position(self, x_id: int, x_min: int, x_max: int, y_id: int, y_min: int,

@@ -161,7 +161,7 @@ class CrawlerRobot(GridEnv):
     def _move(self, state: int, action: int):
         expected = int(self.successor[state, action])
         try:
-            reply = self.link.walk(action, expected=self.cell(expected))
+            reply = self.link.walk(action, expected=self.cell(expected), start=self.cell(state))
         except RobotError:
             self.state_known = False
             raise

@@ -71,3 +71,49 @@ class RFC2217Bridge:
         except AttributeError:
             pass
         self.serial.close()
+
+
+class ScriptedRobot:
+    """A TCP robot whose replies a test rewrites: ``mangle(n, reply) -> bytes`` for the n-th reply.
+
+    It keeps the state with the virtual robot's own firmware logic, so the robot's
+    true position and the reward it meant are always known (``firmware.cell``, ``sent``).
+    """
+
+    def __init__(self, world, mangle, *, start=None):
+        import socket
+        import threading
+
+        from crawlerlib.robot.protocol import CommandParser
+        from crawlerlib.robot.virtual import Firmware
+
+        self.firmware = Firmware(world, start=start)
+        self.mangle = mangle
+        self.parser = CommandParser()
+        self.sent: list[bytes] = []  # the true replies, before mangling
+        self.listener = socket.create_server(("127.0.0.1", 0))
+        self.url = f"socket://127.0.0.1:{self.listener.getsockname()[1]}"
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self) -> None:
+        try:
+            client, _ = self.listener.accept()
+        except OSError:
+            return
+        with client:
+            while True:
+                try:
+                    data = client.recv(4096)
+                except OSError:
+                    return
+                if not data:
+                    return
+                for command in self.parser.feed(data):
+                    reply, _ = self.firmware.execute(command)
+                    self.sent.append(reply)
+                    client.sendall(self.mangle(len(self.sent) - 1, reply))
+
+    def close(self) -> None:
+        self.listener.close()
+        self.thread.join(timeout=5)
