@@ -3,14 +3,16 @@
 # %% [markdown]
 # # Lesson 01 — Model the rewards
 #
-# **Time:** about 45 minutes.
+# **Time:** about 45 minutes (exercise 1: 20, the contact map and the measured table: 10,
+# the recorded robot and exercise 2: 10, the simulator as a model: 5).
 #
 # **You will**
-# - predict, from how the robot moves, which moves push it forward and which pull it back;
-# - write your prediction down as a *reward model* in the grid-world editor;
-# - measure the simulated robot's real reward table and compare it with your model;
-# - meet the table recorded from the paper's real robot, and see that a model is good
-#   when the gait it plans works on the robot.
+# - predict, from how the robot moves, which moves push it forward and which pull it back,
+#   and write the prediction down as a *reward model* (in code or in the grid-world editor);
+# - have it judged the way a model should be: by the gait it plans, walked on the robot;
+# - see where the tip touches the ground, and measure the simulator's reward table;
+# - meet the table recorded from the paper's real robot, and explain why a gait's
+#   *reward per step* is what decides how far it walks.
 #
 # Before a robot can learn, somebody has to say what "good" means. For the crawler that is
 # easy to say — *move forward* — and the encoder measures it: the reward of a move is the
@@ -23,12 +25,66 @@ sim = cl.CrawlerSim()
 print(sim.rows, "×", sim.cols, "cells; the arm starts in", sim.label(sim.state))
 
 # %% [markdown]
-# ## 1. Where does the arm touch the ground?
+# ## 1. Predict: which moves push the robot forward?
 #
 # Rows are the upper arm's positions (row 0 = arm up, row 4 = arm down), columns the
-# forearm's (A = stretched forward, E = folded back). A move can only push the body when
-# the tip of the arm is **on the ground** — with the tip in the air the arm just waves.
-# The simulator knows where the tip touches:
+# forearm's (A = stretched forward, E = folded back). UP and DOWN move the upper arm one
+# row, LEFT and RIGHT the forearm one column. Think of the tip of the arm: where is it in
+# the air, where on the ground? What happens to the body when the tip is on the ground
+# and the forearm folds back — or stretches forward? When the arm presses down onto the
+# ground, or lifts off it?
+#
+# ### Exercise 1 — your reward model
+#
+# Write your prediction down as a **reward model**: a 5 × 5 `GridWorld` whose reward for
+# each (cell, move) is your guess, in ticks (a good stroke is worth 10–20). You don't need
+# exact numbers — the signs and rough sizes matter. Set rewards in code with
+# `my_model.set_reward("B3", "RIGHT", 20)` (two loops over rows and columns save typing;
+# `cl.cell_label(row, col)` gives a cell's name), or click a cell in the editor and type
+# its four numbers (Up / Left / Right / Down). Both change the same `my_model`.
+#
+# The check below the editor **plans** on your model — it finds the best gait *your* table
+# promises — and then walks that gait on the paper's real robot (its recorded table). It
+# passes when that gait earns at least 90 % of the robot's best gait, and it names the
+# classic mistakes it sees. Change your model (in code or in the editor) and run the check
+# again: each try tells you a little more.
+
+# %% tags=["exercise", "nbval-ignore-output"]
+my_model = cl.GridWorld(5, 5)
+### BEGIN SOLUTION: pass  # your code: my_model.set_reward(cell, action, reward), ...
+for row in range(5):
+    for col in range(5):
+        cell = cl.cell_label(row, col)
+        if row >= 3:                                  # the tip is on the ground
+            my_model.set_reward(cell, "RIGHT", 15)    # fold back: pulls the body forward
+            my_model.set_reward(cell, "LEFT", -10)    # stretch along the ground: pushes it back
+            my_model.set_reward(cell, "UP", -5 - 5 * col)  # lift off: it rolls back, more so
+            #                                           when the forearm is folded back
+        if row == 3:
+            my_model.set_reward(cell, "DOWN", 20)     # press the tip in: the body moves forward
+        if row == 2:
+            my_model.set_reward(cell, "DOWN", 10)     # touch down
+### END SOLUTION
+editor = cl.ui.RewardEditor(my_model)
+editor
+
+# %%
+cl.lessons.check_reward_model(my_model)
+
+# %% [markdown] tags=["solution"]
+# *For the teacher:* this reference model is reasoned from the robot's motion, not copied
+# from the table: the tip is on the ground in rows 3–4; folding the forearm back there is
+# the stroke; lifting off costs more the further the forearm is folded back. It plans
+# A3 → A4 → A3 (press down, lift), which earns 5.50 per step on the robot: within 5 % of
+# the best gait's 5.75, so it passes. Models that reward lifting, forget the touch-down,
+# reward only strokes, swap LEFT and RIGHT or flip every sign are each named by the check.
+# A good discussion point: signs are not enough — the relative sizes decide the gait.
+
+# %% [markdown]
+# ## 2. Why these moves? Where the tip touches the ground
+#
+# A move can only push the body when the tip of the arm is **on the ground** — with the
+# tip in the air the arm just waves. The simulator knows where the tip touches:
 
 # %%
 for row in range(sim.rows):
@@ -41,57 +97,12 @@ for row in range(sim.rows):
 # it — like pulling yourself along a table edge with your fingers. Folding it the other
 # way (LEFT) pushes the body back. Pressing the upper arm DOWN onto the ground pushes the
 # body forward, and lifting it off (UP) lets it roll back; moving the arm *through the
-# air* earns nothing.
-#
-# ### Exercise 1 — your reward model
-#
-# Build your model of the robot's rewards: a 5 × 5 `GridWorld` whose reward for each
-# (cell, move) is your guess, in ticks (a good stroke is worth 10–20). You don't need
-# exact numbers — the *signs* and rough sizes matter. Set rewards with
-# `my_model.set_reward("B3", "RIGHT", 20)`, or click a cell in the editor below and type
-# the four numbers (Up / Left / Right / Down). Both change the same `my_model`.
-
-# %% tags=["exercise"]
-my_model = cl.GridWorld(5, 5)
-### BEGIN SOLUTION: pass  # your code: my_model.set_reward(cell, action, reward), ...
-for row in range(5):
-    for col in range(5):
-        cell = cl.cell_label(row, col)
-        if sim.contact[row, col]:                  # the tip is on the ground here
-            my_model.set_reward(cell, "RIGHT", 20)   # fold back: pulls the body forward
-            my_model.set_reward(cell, "LEFT", -20)   # stretch: pushes it back
-            my_model.set_reward(cell, "DOWN", 20)    # press down: the body moves forward
-            my_model.set_reward(cell, "UP", -20)     # lift: the body rolls back
-        elif row + 1 < 5 and sim.contact[row + 1, col]:
-            my_model.set_reward(cell, "DOWN", 5)     # touching down
-### END SOLUTION
-
-# %%
-cl.lessons.check_reward_model(my_model, sim)
+# air* earns nothing. How much a move earns also depends on the grip: a tip pulled
+# towards the body grips, a tip pushed away slides a little — which is why the same
+# stroke backwards does not cost exactly what it earned forwards.
 
 # %% [markdown]
-# The check **plans** on your model — it finds the best gait *your* table promises — and
-# then walks that gait on the simulated robot. A model can be wrong in many numbers and
-# still be good, if the gait it plans really moves the robot. If yours fails, look at the
-# moves the check lists, change your model and run the check again.
-#
-# %% [markdown] tags=["solution"]
-# *For the teacher:* this reference model has the sign of every move right, yet the gait
-# it plans is not the best one: it overrates the stroke on the ground (20 instead of 10)
-# and underrates pressing the tip down (5 instead of 14–19), so it plans a long walk
-# along the ground instead of the short press-and-pull cycle. A good discussion point:
-# signs are not enough — the relative sizes decide the gait.
-
-# %% [markdown]
-# Here is your model in the editor; click cells to change it. (The editor comes alive
-# when you run the notebook.)
-
-# %% tags=["nbval-ignore-output"]
-editor = cl.ui.RewardEditor(my_model)
-editor
-
-# %% [markdown]
-# ## 2. Measure the real table
+# ## 3. Measure the simulator's table
 #
 # Now let the robot tell us. For every cell and every possible move: put the arm in that
 # cell, make the move, read the encoder. A real encoder is noisy, so the simulator adds
@@ -108,19 +119,27 @@ for s in range(noisy.n_states):
 print(cl.lessons.reward_table(measured))
 
 # %% [markdown]
-# Compare with your model: the big positive numbers are pressing the tip down (DOWN from
-# row 3) and the strokes on the ground (RIGHT in row 4); the negative ones are lifting the
-# arm off the ground (UP in row 4) and stretching it along the ground (LEFT in row 4) —
-# smaller than the forward stroke, because the tip slides a little when it pushes.
-# Everything above is about zero: the arm is in the air, and the small numbers (±1, ±2,
-# even a −3) are sensor noise — one reading per move is not much.
-# Is your model's best gait good on the *measured* table too?
+# Compare with your model. Which moves earn most and which cost most, in this table?
 
 # %%
-cl.lessons.check_reward_model(my_model, measured)
+moves = [(measured.expected_rewards[s, a], measured.label(s), cl.Action(a).name)
+         for s in range(measured.n_states) for a in measured.valid_actions(s)]
+moves.sort()
+print("costs most: ", ", ".join(f"{cell} {move} {r:g}" for r, cell, move in moves[:4]))
+print("earns most: ", ", ".join(f"{cell} {move} {r:+g}" for r, cell, move in moves[-4:][::-1]))
+small = sum(abs(r) <= 2 for r, *_ in moves)
+print(f"{small} of the {len(moves)} possible moves read within ±2 ticks of 0")
+planned = cl.best_gait(my_model)
+print(f"your model's gait walked on this table: "
+      f"{cl.lessons.cycle_reward(measured, planned.cells):.2f} per step "
+      f"(this table's best gait: {cl.best_gait(measured).reward_per_step:.2f})")
 
 # %% [markdown]
-# ## 3. The robot fills in its own table
+# The moves that read within a tick or two of zero are mostly moves in the air, and their
+# small numbers are sensor noise — one reading per move is not much.
+
+# %% [markdown]
+# ## 4. The robot fills in its own table
 #
 # The Teachingbox did this measuring while the robot moved: after every action it wrote
 # the observed reward into the editor cell it came from. Let a robot wander at random
@@ -139,7 +158,7 @@ seen = live.observed[measured.valid].mean()
 print(f"after {len(wander.history)} random steps {seen:.0%} of the possible moves were observed")
 
 # %% [markdown]
-# ## 4. Meet the real robot
+# ## 5. Meet the real robot
 #
 # The paper's robot was measured the same way. `cl.recorded_robot()` is the table the
 # Teachingbox editor showed after the hardware robot had tried every move (the paper's
@@ -160,25 +179,54 @@ cl.lessons.Picture(cl.ui.svg.reward_table(real, gaits={"best": real_best}),
                    "<the recorded robot's reward table with its best gait>")
 
 # %% [markdown]
-# ### Exercise 2 — reward per step
+# ### Exercise 2 — what makes a gait good?
 #
-# A gait is judged by its **reward per step**: the total reward of one cycle divided by
-# the number of moves in it. Read the four rewards of the gait A3 → B3 → B4 → A4 → A3 off
-# the table (A3 RIGHT, B3 DOWN, B4 LEFT, A4 UP) and compute its reward per step.
+# A gait is a cycle of moves the robot repeats for as long as it walks. Here are three
+# cycles of the real robot, with what one round of each earns and how many moves a
+# round takes:
+
+# %%
+cycles = {"a": ["A2", "A3", "B3", "C3", "D3", "E3", "E2", "D2", "C2", "B2"],
+          "b": ["A3", "B3", "B4", "A4"],
+          "c": ["A3", "A4"]}
+for letter, cells in cycles.items():
+    per_round = cl.lessons.cycle_reward(real, cells) * len(cells)
+    print(f"({letter}) {' → '.join(cells + cells[:1]):<58} one round: {per_round:>4.0f} ticks "
+          f"in {len(cells):>2} moves")
+
+# %% [markdown]
+# The lab's robot has 300 moves (about 30 seconds). **Predict** which cycle takes it
+# farthest in those 300 moves, and be ready to say why; then set `farthest` to its letter.
+# (Run the cell after the check to see the distances.)
 
 # %% tags=["exercise"]
-### BEGIN SOLUTION: reward_per_step = ...
-reward_per_step = (17 + 20 - 6 - 8) / 4
+### BEGIN SOLUTION: farthest = ...
+farthest = "b"
 ### END SOLUTION
 
 # %%
-cl.lessons.check_answer(reward_per_step, 5.75, name="reward per step",
-                        hints={23: "23 is the total of one cycle; per step, divide by the 4 moves.",
-                               -5.75: "a move that pushes the body back counts negative; "
-                                      "check the signs."})
+cl.lessons.check_answer(farthest, "b", name="the farthest cycle", lesson="01", choices=["a", "b", "c"],
+                        hints={"a": "(a) earns the most in one round, but a round takes 10 moves: how "
+                                    "many rounds fit in 300 moves? Compare what each cycle earns "
+                                    "*per move*.",
+                               "c": "(c) repeats most often, 150 rounds in 300 moves, but each round "
+                                    "earns little. Compare what each cycle earns *per move*."})
+
+# %%
+for letter, cells in cycles.items():
+    per_step = cl.lessons.cycle_reward(real, cells)
+    print(f"({letter}) {per_step:.2f} ticks per move: {300 * per_step:>5.0f} ticks in 300 moves")
 
 # %% [markdown]
-# ## 5. The simulator is a model too
+# A robot walks a cycle over and over, so in *N* moves it earns *N* times the cycle's
+# **reward per step** (the round's total divided by its number of moves). That mean, not
+# the total of one round, says how fast a gait walks — and it is what the rest of the
+# course calls "the best gait": the cycle with the highest reward per step. A long round
+# that earns a lot is slow if it takes many moves; a short one repeats often but may earn
+# little each time.
+
+# %% [markdown]
+# ## 6. The simulator is a model too
 #
 # The simulator's table is not the real robot's: its geometry and its ground are a guess,
 # as your model was. Does the simulator's best gait work on the real robot?
@@ -190,18 +238,25 @@ print(f"the same cells walked on the real robot: {cl.lessons.cycle_reward(real, 
       " per step (nan: not a cycle of possible moves there)")
 print(f"the real robot's best gait:             {real_best.reward_per_step:.2f} per step")
 
+# %%
+walked = cl.lessons.cycle_reward(real, sim_best.cells)
+print("on the real robot the simulator's gait walks",
+      "forwards" if walked > 0 else "backwards" if walked < 0 else "nowhere",
+      f"at {walked / real_best.reward_per_step:.0%} of the real robot's best gait")
+
 # %% [markdown]
-# It walks **backwards** on the real robot. The simulator's gait presses down in column D
-# and lifts the arm in column E; on the real robot lifting from E4 costs 30 ticks and
-# stretching in E3 another 18. A gait planned on a model is only as good as the model —
-# lesson 05 meets this *reality gap* again, on the robot.
+# A gait planned on a model is only as good as the model: where the simulator's table
+# differs from the robot's, its best gait may earn less on the robot, or even walk
+# backwards. Lesson 05 meets this *reality gap* again, on the robot, and fits the
+# simulator to the robot's table to narrow it.
 
 # %% [markdown]
 # ## What you have seen
 #
 # - The reward of a move is the distance the body moved; only moves with the tip on the
-#   ground earn anything, and the same stroke backwards costs about as much.
+#   ground earn anything, and the same stroke backwards costs reward.
 # - A reward model can be written down by thinking, measured by trying every move, or
 #   filled in by the robot as it goes — measurements are noisy.
-# - A model is good enough when the gait planned on it works on the robot. Next lesson:
+# - A model is good enough when the gait planned on it works on the robot; a gait is as
+#   good as its reward per step, because the robot repeats it. Next lesson:
 #   how to *plan* that gait — value iteration.
