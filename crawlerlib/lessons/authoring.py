@@ -222,7 +222,9 @@ def execute_notebook(path: Path, *, timeout: int = 120, write: bool = True,
 
     Returns ``(seconds, notebook)``; with ``write`` the executed notebook
     replaces the file. Widget state is not stored (it would bloat the files;
-    the widgets come alive when the notebook is run).
+    the widgets come alive when the notebook is run). The kernel's
+    ``language_info`` (nbclient stores it) and :data:`KERNELSPEC` go into the
+    metadata, so opening the notebook in Jupyter does not mark it modified.
     """
     import nbclient
     import nbformat
@@ -237,6 +239,8 @@ def execute_notebook(path: Path, *, timeout: int = 120, write: bool = True,
     seconds = time.perf_counter() - started
     for cell in nb.cells:
         cell.metadata.pop("execution", None)
+    if kernel_name == KERNELSPEC["name"]:
+        nb.metadata["kernelspec"] = dict(KERNELSPEC)  # as Jupyter writes it on open
     if write:
         write_notebook(nb, path)
     return seconds, nb

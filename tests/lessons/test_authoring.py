@@ -110,3 +110,17 @@ def test_the_student_version_keeps_nbgraders_markers_convention():
 
 def test_notebooks_dir_is_beside_the_package():
     assert authoring.notebooks_dir() == Path(authoring.__file__).resolve().parents[2] / "notebooks"
+
+
+def test_an_executed_notebook_carries_the_kernelspec_jupyter_writes(tmp_path):
+    """Re-executing an old lesson (kernelspec "Python 3") fixes its metadata too."""
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+                   "language_info": {"name": "python"}}
+    nb.cells = [nbformat.v4.new_code_cell("print(1)")]
+    path = tmp_path / "old.ipynb"
+    nbformat.write(nb, path)
+    _, executed = authoring.execute_notebook(path)
+    assert executed.metadata["kernelspec"] == authoring.KERNELSPEC
+    assert executed.metadata["language_info"] == authoring.language_info()
+    assert nbformat.read(path, as_version=4).metadata == executed.metadata
