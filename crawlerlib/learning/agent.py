@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from crawlerlib.learning.matching import check_same_world, tables_of
+
 
 @dataclass(slots=True)  # slots: quicker to make and to read, and one is made every step
 class Transition:
@@ -57,9 +59,17 @@ class Agent:
         self._next_action: int | None = None
 
     def add_observer(self, observer) -> None:
-        """Attach a learner (anything with ``observe(transition)``)."""
+        """Attach a learner (anything with ``observe(transition)``).
+
+        Raises:
+            ValueError: it has no ``observe``, or it learns into a Q-table of another
+                world than the policy's (another size or other possible moves).
+        """
         if not callable(getattr(observer, "observe", None)):
             raise ValueError(f"an observer needs an observe(transition) method, got {observer!r}")
+        learner = f"the Q-table of the learner {type(observer).__name__}"
+        for name, table in tables_of(self):
+            check_same_world(getattr(observer, "Q", None), learner, table, name)
         self.observers.append(observer)
 
     def remove_observer(self, observer) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 
 from crawlerlib._validate import check_int
 from crawlerlib.learning.agent import Agent, Transition
+from crawlerlib.learning.matching import check_agent_fits
 from crawlerlib.learning.policies import NothingQueued
 
 
@@ -103,7 +104,9 @@ class Experiment:
 
     Args:
         agent: the :class:`Agent` (its policy and learners).
-        env: a Gymnasium environment (CrawlerSim, GridWorld, CrawlerRobot, ...).
+        env: a Gymnasium environment (CrawlerSim, GridWorld, CrawlerRobot, ...). A grid
+            world must have the size and the possible moves of the agent's Q-tables
+            (checked here and by :meth:`set_env`).
         episodes: number of episodes (≥ 1).
         steps: step limit per episode (≥ 1); the crawler never ends an episode by itself.
         seed: seed for the environment's first reset (reproducible runs).
@@ -118,7 +121,7 @@ class Experiment:
         if not isinstance(agent, Agent):
             raise ValueError(f"agent must be a crawlerlib Agent, got {agent!r}")
         self.agent = agent
-        self.env = _checked_env(env)
+        self.env = _checked_env(env, agent)
         self.episodes = check_int("episodes", episodes, 1)
         self.steps = check_int("steps", steps, 1)
         self.seed = None if seed is None else check_int("seed", seed, 0)
@@ -176,7 +179,7 @@ class Experiment:
     def set_env(self, env) -> None:
         """Continue in another environment (e.g. the robot); the agent keeps what it learned."""
         with self.lock:
-            self.env = _checked_env(env)
+            self.env = _checked_env(env, self.agent)
             self._need_reset = True
 
     def add_episodes(self, count: int) -> None:
@@ -265,11 +268,12 @@ class Experiment:
         return self.history
 
 
-def _checked_env(env):
-    """An environment must have Gymnasium's reset() and step()."""
+def _checked_env(env, agent: Agent):
+    """An environment must have Gymnasium's reset() and step(), and fit the agent's tables."""
     if not (callable(getattr(env, "reset", None)) and callable(getattr(env, "step", None))):
         raise ValueError(f"env must be an environment with reset() and step(), such as "
                          f"cl.CrawlerSim() or cl.GridWorld(5, 5); got {env!r}")
+    check_agent_fits(agent, env)
     return env
 
 

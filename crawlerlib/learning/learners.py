@@ -4,14 +4,24 @@ Introduced in lessons 03 (Q-learning) and 06 (the others). Each learner updates
 a :class:`~crawlerlib.learning.qtable.QTable` from every transition it sees and
 returns the TD error δ. α, γ and λ are attributes validated on every
 assignment, so they may change between two steps.
+
+A learner refuses a transition it cannot learn from before it writes anything:
+a reward that is not a finite number (a NaN would spread through the whole
+table), or a state or action outside its table (state −1 would silently write
+into the last state).
 """
 
 from __future__ import annotations
+
+from numbers import Integral, Real
 
 import numpy as np
 
 from crawlerlib._validate import check_choice, checked_property
 from crawlerlib.learning.agent import Transition
+from crawlerlib.learning.matching import check_same_world
+from crawlerlib.worlds.actions import N_ACTIONS, Action
+from crawlerlib.worlds.labels import cell_label
 
 
 class TDLearner:
@@ -36,9 +46,41 @@ class TDLearner:
         raise NotImplementedError
 
     def td_error(self, t: Transition) -> float:
-        """δ = target − Q(s, a)."""
-        # .item() gives a Python float: quicker arithmetic than a numpy scalar.
-        return self.target(t) - self.Q.values.item(t.state, t.action)
+        """δ = target − Q(s, a).
+
+        Raises:
+            ValueError: the reward is not finite, or a state or the action is not in the table.
+        """
+        n, reward = self.Q.n_states, t.reward
+        try:  # quick tests at every step; _problem() finds the words
+            if 0 <= t.state < n and 0 <= t.action < N_ACTIONS and 0 <= t.next_state < n \
+                    and reward - reward == 0.0:  # false for nan and ±inf
+                # .item() gives a Python float: quicker arithmetic than a numpy scalar. It
+                # (and the target's indexing) refuses a float or a bool as a state or action.
+                return self.target(t) - self.Q.values.item(t.state, t.action)
+        except (TypeError, IndexError):
+            if self._problem(t) is None:
+                raise  # a bug elsewhere, not in the transition
+        raise ValueError(self._problem(t) or f"cannot learn from {t!r}")
+
+    def _problem(self, t: Transition) -> str | None:
+        """What is wrong with a transition, in words (``None``: nothing)."""
+        n = self.Q.n_states
+        for name in ("state", "next_state"):
+            value = getattr(t, name)
+            if not (_whole(value) and 0 <= value < n):
+                return (f"{name} must be a state of the Q-table's {self.Q.rows} × {self.Q.cols} "
+                        f"world (a whole number from 0 to {n - 1}), got {value!r}")
+        if not (_whole(t.action) and 0 <= t.action < N_ACTIONS):
+            return f"action must be 0, 1, 2 or 3 (UP, DOWN, LEFT, RIGHT), got {t.action!r}"
+        where = (f"{Action(int(t.action)).name} in state {int(t.state)} "
+                 f"({cell_label(*divmod(int(t.state), self.Q.cols))})")
+        shown = f"{float(t.reward):g}" if isinstance(t.reward, Real) else repr(t.reward)
+        if isinstance(t.reward, Real) and np.isfinite(t.reward):
+            return None
+        return (f"the environment gave the reward {shown} for {where}: a reward must be a "
+                f"finite number (is there a NaN or an infinity in the world's rewards?); "
+                f"{type(self).__name__} learned nothing from it")
 
     def observe(self, t: Transition) -> float:
         delta = self.td_error(t)
@@ -80,6 +122,8 @@ class ExpectedSarsa(TDLearner):
         if not callable(getattr(policy, "probabilities", None)):
             raise ValueError(f"ExpectedSarsa needs the agent's policy (to average over its next "
                              f"action), e.g. ExpectedSarsa(Q, policy); got {policy!r}")
+        check_same_world(getattr(policy, "values", None), f"the Q-table of its policy "
+                         f"{type(policy).__name__}", Q, "the Q-table ExpectedSarsa learns into")
         self.policy = policy
 
     def target(self, t: Transition) -> float:
@@ -89,6 +133,11 @@ class ExpectedSarsa(TDLearner):
         p = self.policy.probabilities(t.next_state, mask)
         values = np.where(p > 0, self.Q[t.next_state], 0.0)
         return t.reward + self.gamma * float(p @ values)
+
+
+def _whole(*numbers) -> bool:
+    """True if every one is a whole number (an int or a numpy integer, not a bool or a float)."""
+    return all(isinstance(x, Integral) and not isinstance(x, bool) for x in numbers)
 
 
 TRACES = ("replacing", "accumulating")

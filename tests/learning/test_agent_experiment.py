@@ -311,3 +311,46 @@ def test_set_env_keeps_what_was_learned_and_starts_a_new_episode():
     assert np.count_nonzero(Q.values != learned) <= 1  # one update, nothing forgotten
     experiment.run()
     assert Q[0, cl.Action.RIGHT] > learned[0, cl.Action.RIGHT]
+
+
+# --- parts of other worlds are refused when the run is built ----------------------------------
+
+
+def test_a_table_of_another_size_is_refused_by_the_experiment_naming_both():
+    small, large = cl.GridWorld(5, 5), cl.GridWorld(6, 6)
+    _, _, agent = q_learning_setup(small)
+    with pytest.raises(ValueError, match=r"policy EpsilonGreedy is for a 5 × 5 world, but the "
+                                         r"environment GridWorld\(6, 6.*\) is 6 × 6"):
+        cl.Experiment(agent, large)
+    experiment = cl.Experiment(agent, small)
+    with pytest.raises(ValueError, match="5 × 5 world, but the environment .* is 6 × 6"):
+        experiment.set_env(large)
+    assert experiment.env is small
+
+
+def test_a_table_with_other_possible_moves_is_refused():
+    world = cl.GridWorld(3, 3)
+    _, _, agent = q_learning_setup(world)
+    world.set_wall("B1", "RIGHT")  # after the table was made: it still offers B1 → C1
+    with pytest.raises(ValueError, match=r"allows other moves than the environment .*"
+                                         r"RIGHT from B1 is possible in the Q-table of the policy"):
+        cl.Experiment(agent, world)
+
+
+def test_a_learner_on_another_table_than_the_policy_s_is_refused_by_the_agent():
+    agent = cl.Agent(cl.EpsilonGreedy(cl.QTable(cl.GridWorld(5, 5)), 0.1))
+    with pytest.raises(ValueError, match=r"learner QLearning is for a 4 × 5 world, but the "
+                                         r"Q-table of the policy EpsilonGreedy is 5 × 5"):
+        agent.add_observer(cl.QLearning(cl.QTable(cl.GridWorld(4, 5))))
+    assert agent.observers == []
+    agent.add_observer(cl.QLearning(cl.QTable(cl.GridWorld(5, 5))))  # another table, same world
+
+
+def test_a_mismatched_table_no_longer_fails_mid_run_with_an_index_error():
+    _, _, agent = q_learning_setup(cl.GridWorld(5, 5))
+    try:
+        cl.Experiment(agent, cl.GridWorld(6, 6), steps=500, seed=0).run()
+    except ValueError as error:
+        assert "6 × 6" in str(error)
+    else:
+        pytest.fail("a 5 × 5 table ran on a 6 × 6 world")

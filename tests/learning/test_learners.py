@@ -200,3 +200,54 @@ def test_assigning_a_bad_value_keeps_the_old_one(world):
         with pytest.raises(ValueError, match=name):
             setattr(learner, name, 7)
     assert (learner.alpha, learner.gamma, learner.lam) == (0.2, 0.9, 0.5)
+
+
+# --- what a learner refuses ------------------------------------------------------------------
+
+
+def every_learner(Q):
+    return [cl.QLearning(Q), cl.Sarsa(Q), cl.ExpectedSarsa(Q, cl.EpsilonGreedy(Q, 0.1)),
+            cl.QLambda(Q), cl.SarsaLambda(Q)]
+
+
+@pytest.mark.parametrize("reward", [float("nan"), float("inf"), -float("inf"), np.float64("nan")])
+@pytest.mark.parametrize("index", range(5))
+def test_a_reward_that_is_not_finite_is_refused_naming_the_state_and_the_action(world, reward, index):
+    Q = cl.QTable(world)
+    learner = every_learner(Q)[index]
+    with pytest.raises(ValueError, match=r"reward .*(nan|inf) for RIGHT in state 1 \(B0\)"):
+        learner.observe(t(1, RIGHT, reward, 2, next_action=LEFT))
+    assert np.all(Q.values == 0.0)  # nothing was learned from it
+
+
+def test_a_nan_in_a_worlds_rewards_stops_the_run_at_that_move():
+    world = cl.GridWorld(1, 3, max_steps=None)
+    world.rewards[0, 1, RIGHT] = np.nan  # a public array: anything can be written into it
+    Q = cl.QTable(world)
+    agent = cl.Agent(cl.EpsilonGreedy(Q, 1.0, seed=0))
+    agent.add_observer(cl.QLearning(Q, alpha=0.5))
+    experiment = cl.Experiment(agent, world, steps=200, seed=0)
+    with pytest.raises(ValueError, match=r"reward nan for RIGHT in state 1 \(B0\)"):
+        experiment.run()
+    assert np.all(np.isfinite(Q.values))  # the table stays good to save
+    assert experiment.history.state[-1] != 1 or experiment.history.action[-1] != RIGHT
+
+
+@pytest.mark.parametrize("field, value", [("state", -1), ("next_state", -1), ("state", 6),
+                                          ("next_state", 6), ("action", 4), ("action", -1),
+                                          ("state", None), ("state", 1.5)])
+@pytest.mark.parametrize("index", range(5))
+def test_a_state_or_action_outside_the_table_is_refused(world, field, value, index):
+    Q = cl.QTable(world)  # 2 × 3: states 0 to 5
+    learner = every_learner(Q)[index]
+    transition = t(1, RIGHT, 1.0, 2, next_action=LEFT)
+    setattr(transition, field, value)
+    with pytest.raises(ValueError, match=f"{field} must be"):
+        learner.observe(transition)
+    assert np.all(Q.values == 0.0)  # state -1 no longer writes into the last state
+
+
+def test_expected_sarsa_refuses_a_policy_over_a_table_of_another_world(world):
+    other = cl.QTable(cl.GridWorld(3, 3))
+    with pytest.raises(ValueError, match=r"3 × 3 .* 2 × 3"):
+        cl.ExpectedSarsa(cl.QTable(world), cl.EpsilonGreedy(other, 0.1))
