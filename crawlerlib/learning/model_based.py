@@ -27,12 +27,19 @@ from __future__ import annotations
 import io
 import json
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from crawlerlib._files import atomic_write_bytes, header_problem
+from crawlerlib._reading import (
+    DamagedArchive,
+    FileProblem,
+    NpzReader,
+    ShapeMismatch,
+    parse_json,
+    unknown_key_problem,
+)
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.agent import Transition
 from crawlerlib.learning.planning import value_iteration_sweeps
@@ -163,11 +170,20 @@ class ModelBasedLearner:
 
     def save_model(self, path: str | os.PathLike) -> Path:
         """Write the learned model (visits, mean rewards, transition counts, end cells)
-        to ``path`` (``.npz``), atomically. Save the Q-table next to it."""
+        to ``path`` (``.npz``), atomically. Save the Q-table next to it.
+
+        Raises:
+            ValueError: the model holds something :meth:`load_model` would refuse
+                (nothing is written then).
+        """
         header = {"format": FORMAT, "version": VERSION, "rows": self.Q.rows, "cols": self.Q.cols}
+        arrays = {"visits": self.visits, "mean_reward": self.mean_reward, "counts": self.counts,
+                  "terminal": self.terminal}
+        problem = _model_problem(arrays, self.Q)
+        if problem:
+            raise ValueError(f"this model cannot be saved ({problem})")
         buffer = io.BytesIO()
-        np.savez(buffer, header=np.array(json.dumps(header)), visits=self.visits,
-                 mean_reward=self.mean_reward, counts=self.counts, terminal=self.terminal)
+        np.savez(buffer, header=np.array(json.dumps(header)), **arrays)
         return atomic_write_bytes(path, buffer.getvalue())
 
     @classmethod
@@ -177,6 +193,12 @@ class ModelBasedLearner:
         Pass the Q-table saved with the model (:func:`~crawlerlib.learning.checkpoint.resume_qtable`):
         its values are used for the moves the model has not tried.
 
+        The file is checked before its arrays are read: a regular file of at most
+        ``crawlerlib._reading.MAX_NPZ_BYTES`` bytes (256 MiB) whose arrays are
+        declared with the types and shapes of a model for ``Q``'s world; counts
+        are whole numbers up to 2**53, and the plan on the model must give finite
+        values (``Q`` is left as it was when the file is refused).
+
         Args:
             path: a file written by :meth:`save_model`.
             Q: the table to plan into (a world of the same size and walls).
@@ -185,55 +207,105 @@ class ModelBasedLearner:
         Raises:
             FileNotFoundError: no such file.
             ModelFileError: the file is corrupt, not a model, of a newer version,
-                or for a world of another size or with other walls/limits.
+                for a world of another size or with other walls/limits, or not a
+                regular file.
         """
         learner = cls(Q, **kwargs)
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(str(data["header"]))
-                arrays = {key: np.array(data[key]) for key in
-                          ("visits", "mean_reward", "counts", "terminal")}
-        except FileNotFoundError:
-            raise
-        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError):
+            arrays = _read_model(path, Q)
+        except DamagedArchive:
             raise ModelFileError(f"{path} is not a crawlerlib model file "
                                  "(save one with learner.save_model(path))") from None
-        problem = header_problem(header, FORMAT, VERSION, "model")
-        if problem:
-            raise ModelFileError(f"{path}: {problem}")
-        if (header.get("rows"), header.get("cols")) != (Q.rows, Q.cols):
-            raise ModelFileError(f"{path} holds a model of a {header.get('rows')} × {header.get('cols')} "
-                                 f"world, but this Q-table is {Q.rows} × {Q.cols}")
-        problem = _model_problem(arrays, Q)
-        if problem:
-            raise ModelFileError(f"{path} {problem}")
+        except FileProblem as problem:
+            raise ModelFileError(f"{path}: {problem}") from None
         learner.visits = arrays["visits"].astype(np.int64)
         learner.mean_reward = arrays["mean_reward"].astype(float)
         learner.counts = arrays["counts"].astype(float)
         learner.terminal = arrays["terminal"].astype(bool)
-        learner.plan()
+        before = Q.values.copy()
+        try:
+            learner.plan()
+            finite = bool(np.isfinite(Q.values).all())
+        except ValueError:
+            finite = False
+        if not finite:
+            Q.values[...] = before
+            raise ModelFileError(f"{path} is damaged: planning on its model gives values that are "
+                                 "not finite numbers (its rewards are far too large)")
         return learner
 
     def __repr__(self) -> str:
         return f"ModelBasedLearner(gamma={self.gamma:g}, optimistic={self.optimistic!r})"
 
 
+#: The largest visit or transition count a model file may hold: whole numbers are exact
+#: in a float up to 2**53, so counts and their sums stay exact.
+MAX_COUNT = 2**53
+_MEMBERS = ("header", "visits", "mean_reward", "counts", "terminal")
+_HEADER_KEYS = ("format", "version", "rows", "cols")
+
+
+def _read_model(path: Path, Q) -> dict[str, np.ndarray]:
+    """The arrays of a model file for ``Q``'s world, each checked before it is read."""
+    n = Q.n_states
+    with NpzReader(path) as archive:
+        try:
+            archive.require(_MEMBERS)
+            header = parse_json(archive.text("header"))
+        except DamagedArchive:
+            raise
+        except FileProblem as problem:
+            raise FileProblem(f"not a crawlerlib model file: {problem} "
+                              "(save one with learner.save_model(path))") from None
+        problem = header_problem(header, FORMAT, VERSION, "model") \
+            or unknown_key_problem(header, _HEADER_KEYS, "its header")
+        if problem:
+            raise FileProblem(problem)
+        if (header.get("rows"), header.get("cols")) != (Q.rows, Q.cols):
+            raise FileProblem(f"it holds a model of a {_short(header.get('rows'))} × "
+                              f"{_short(header.get('cols'))} world, but this Q-table is "
+                              f"{Q.rows} × {Q.cols}")
+        shapes = {"visits": (n, N_ACTIONS), "mean_reward": (n, N_ACTIONS),
+                  "counts": (n, N_ACTIONS, n), "terminal": (n,)}
+        arrays = {}
+        for key, shape in shapes.items():
+            try:
+                arrays[key] = archive.array(key, "b" if key == "terminal" else "iuf", shape)
+            except ShapeMismatch:
+                raise FileProblem(f"damaged: its {key} array does not fit a "
+                                  f"{Q.rows} × {Q.cols} world") from None
+            except DamagedArchive:
+                raise
+            except FileProblem as problem:
+                raise FileProblem(f"damaged: {problem}") from None
+    problem = _model_problem(arrays, Q)
+    if problem:
+        raise FileProblem(problem)
+    return arrays
+
+
 def _model_problem(arrays: dict, Q) -> str | None:
-    """What is wrong with a loaded model's arrays for the table ``Q``, or ``None``."""
+    """What is wrong with a model's arrays for the table ``Q``, or ``None`` (load and save)."""
     n = Q.n_states
     shapes = {"visits": (n, N_ACTIONS), "mean_reward": (n, N_ACTIONS), "counts": (n, N_ACTIONS, n),
               "terminal": (n,)}
     for key, shape in shapes.items():
-        if arrays[key].shape != shape or arrays[key].dtype.kind not in "biuf":
-            return f"is damaged: its {key} array does not fit a {Q.rows} × {Q.cols} world"
-    visits, counts = arrays["visits"], arrays["counts"]
+        if np.shape(arrays[key]) != shape or np.asarray(arrays[key]).dtype.kind not in "biuf":
+            return f"damaged: its {key} array does not fit a {Q.rows} × {Q.cols} world"
     if not all(np.all(np.isfinite(arrays[key])) for key in ("visits", "mean_reward", "counts")):
-        return "is damaged: it holds values that are not finite"
-    if np.any(visits < 0) or np.any(counts < 0) or np.any(visits != np.round(visits)):
-        return "is damaged: its counts are not whole numbers ≥ 0"
+        return "damaged: it holds values that are not finite"
+    visits, counts = arrays["visits"], arrays["counts"]
+    for name, array in (("visits", visits), ("counts", counts)):
+        if np.any(array < 0) or np.any(array > MAX_COUNT) or np.any(array != np.round(array)):
+            return f"damaged: its {name} are not whole numbers from 0 to 2**53"
     if not np.array_equal(counts.sum(axis=2), visits):
-        return "is damaged: its transition counts do not add up to its visits"
+        return "damaged: its transition counts do not add up to its visits"
     if np.any(visits[~np.asarray(Q.valid, dtype=bool)] > 0):
-        return "is for a world with other walls/limits: it has tried moves this world does not allow"
+        return "it is for a world with other walls/limits: it has tried moves this world does not allow"
     return None
+
+
+def _short(value: object, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"

@@ -12,7 +12,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import zipfile
 from itertools import compress
 from numbers import Integral
 from pathlib import Path
@@ -20,12 +19,23 @@ from pathlib import Path
 import numpy as np
 
 from crawlerlib._files import atomic_write_bytes, header_problem
+from crawlerlib._reading import (
+    DamagedArchive,
+    FileProblem,
+    NpzReader,
+    ShapeMismatch,
+    parse_json,
+    unknown_key_problem,
+)
 from crawlerlib._validate import check_number
 from crawlerlib.worlds.actions import N_ACTIONS
 
 FORMAT = "crawlerlib.qtable"
 VERSION = 1
 NOT_A_TABLE = "{path} is not a crawlerlib Q-table file (save one with Q.save(path))"
+MAX_SIDE = 1000  # rows and cols, as for every grid environment
+_MEMBERS = ("header", "values", "valid")
+_HEADER_KEYS = ("format", "version", "rows", "cols", "initial")
 
 
 class QTableFileError(ValueError):
@@ -51,19 +61,78 @@ class QTable:
     # --- values ---------------------------------------------------------------------------
 
     def __getitem__(self, key):
-        return self.values[key]
+        return self.values[self._checked_key(key)]
 
     def __setitem__(self, key, value) -> None:
+        """Write values; a NaN, an infinity or a value that is not a number is refused
+        (a single NaN would spread through every update that reads it)."""
+        key = self._checked_key(key)
+        if type(value) is float or type(value) is int:  # the learners' case: no numpy call
+            if value - value != 0:  # NaN or ±inf
+                raise ValueError(self._not_finite(key, value))
+        else:
+            array = np.asarray(value)
+            if array.dtype.kind not in "fiu":
+                raise ValueError(f"Q-values must be numbers, got {_short(value)} for {self._where(key)}")
+            if not np.isfinite(array).all():
+                raise ValueError(self._not_finite(key, value))
         self.values[key] = value
+
+    def _checked_key(self, key):
+        """``key`` if every state and action it names is in range; negative numbers are
+        refused (numpy would read ``Q[-1]`` as the last state)."""
+        if type(key) is tuple and len(key) == 2 and type(key[0]) is int and type(key[1]) is int:
+            if 0 <= key[0] < self.n_states and 0 <= key[1] < N_ACTIONS:
+                return key
+        elif type(key) is int and 0 <= key < self.n_states:
+            return key
+        parts = key if isinstance(key, tuple) else (key,)
+        if any(part is None for part in parts):
+            return key  # np.newaxis: numpy's own rules apply
+        if len([p for p in parts if p is not Ellipsis]) > 2:
+            raise IndexError(f"a Q-table has two indices, Q[state, action]; got {len(parts)}")
+        if any(part is Ellipsis for part in parts):
+            at = parts.index(Ellipsis)
+            dims = list(range(at)) + list(range(2 - (len(parts) - at - 1), 2))
+            parts = parts[:at] + parts[at + 1:]
+        else:
+            dims = list(range(len(parts)))
+        for dim, part in zip(dims, parts):
+            self._check_index(dim, part)
+        return key
+
+    def _check_index(self, dim: int, part) -> None:
+        name, size = ("state", self.n_states) if dim == 0 else ("action", N_ACTIONS)
+        allowed = (f"a state number from 0 to {self.n_states - 1}" if dim == 0
+                   else "an action from 0 to 3 (UP, DOWN, LEFT, RIGHT)")
+        if isinstance(part, (Integral, np.integer)) and not isinstance(part, (bool, np.bool_)):
+            if not 0 <= part < size:
+                raise IndexError(f"{name} must be {allowed}, got {part!r}")
+        elif isinstance(part, (list, np.ndarray)):
+            array = np.asarray(part)
+            if array.dtype.kind in "iu" and array.size and (array.min() < 0 or array.max() >= size):
+                bad = array[(array < 0) | (array >= size)].flat[0]
+                raise IndexError(f"{name} must be {allowed}, got {bad!r}")
+
+    def _where(self, key) -> str:
+        if type(key) is tuple and len(key) == 2 and all(type(k) is int for k in key):
+            return f"state {key[0]}, action {key[1]}"
+        return f"Q[{_short(key)}]"
+
+    def _not_finite(self, key, value) -> str:
+        return (f"Q-values must be finite numbers (no NaN or infinity), got {_short(value)} "
+                f"for {self._where(key)}")
 
     def action_values(self, state: int) -> np.ndarray:
         """The four values of ``state`` (a view; impossible actions included)."""
-        return self.values[state]
+        return self.values[self._checked_key(state)]
 
     def max_value(self, state: int) -> float:
         """``max_a Q(state, a)`` over the possible actions (0 if none are possible)."""
         # Plain Python on the four numbers: several times faster than numpy calls, and
         # Q-learning asks this at every step.
+        if not 0 <= state < self.n_states:
+            self._check_index(0, state)
         return max(compress(self.values[state].tolist(), self.valid[state].tolist()), default=0.0)
 
     def masked(self) -> np.ndarray:
@@ -89,17 +158,34 @@ class QTable:
     # --- files ----------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the table to ``path`` (``.npz``), atomically."""
+        """Write the table to ``path`` (``.npz``), atomically.
+
+        Raises:
+            ValueError: the table holds something :meth:`load` would refuse
+                (a NaN or an infinity written into ``values`` directly, an
+                ``initial`` that is not a number, arrays of the wrong shape);
+                nothing is written then.
+        """
         header = {"format": FORMAT, "version": VERSION, "rows": self.rows, "cols": self.cols,
                   "initial": self.initial}
+        values, valid = np.asarray(self.values), np.asarray(self.valid)
+        problem = _table_problem(header, values, valid)
+        if problem:
+            raise ValueError(f"this Q-table cannot be saved: {problem}")
         buffer = io.BytesIO()
-        np.savez(buffer, header=np.array(json.dumps(header)), values=self.values,
-                 valid=self.valid)
+        np.savez(buffer, header=np.array(json.dumps(header)), values=values.astype(float),
+                 valid=valid)
         return atomic_write_bytes(path, buffer.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike, env=None) -> QTable:
         """Read a table saved by :meth:`save`.
+
+        The file is checked before its arrays are read: it must be a regular file
+        of at most ``crawlerlib._reading.MAX_NPZ_BYTES`` bytes (256 MiB), and each
+        array's declared type and shape must be those of a table for the grid its
+        header names (at most 1000 × 1000), so a small hostile file cannot make
+        this read much more than the table it claims to hold.
 
         Args:
             path: the file.
@@ -109,47 +195,93 @@ class QTable:
         Raises:
             FileNotFoundError: no such file.
             QTableFileError: the file is corrupt, not a Q-table, of a newer
-                version, or for a world of another size.
+                version, for a world of another size, or not a regular file.
         """
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(str(data["header"]))
-                values = np.array(data["values"], dtype=float)
-                valid = np.array(data["valid"], dtype=bool)
-        except FileNotFoundError:
-            raise
-        except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile, EOFError):
-            # TypeError: a plain .npy file loads as one array, not as a table's archive.
+            header, values, valid = _read_table(path)
+        except DamagedArchive:
             # numpy's own text is not shown: it can tell a student to allow pickle.
             raise QTableFileError(NOT_A_TABLE.format(path=path)) from None
-        problem = header_problem(header, FORMAT, VERSION, "Q-table")
-        if problem:
-            raise QTableFileError(f"{path}: {problem}")
-        rows, cols = header.get("rows"), header.get("cols")
-        sizes_ok = all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in (rows, cols))
-        shape = (rows * cols, N_ACTIONS) if sizes_ok else None
-        if shape is None or values.shape != shape or valid.shape != shape:
-            raise QTableFileError(f"{path} is damaged: its arrays do not match its {rows} × {cols} grid")
-        if not np.all(np.isfinite(values)):
-            raise QTableFileError(f"{path} is damaged: it holds values that are not finite")
+        except FileProblem as problem:
+            raise QTableFileError(f"{path}: {problem}") from None
+        rows, cols = header["rows"], header["cols"]
         if env is not None and (env.rows, env.cols) != (rows, cols):
             raise QTableFileError(f"{path} holds a Q-table for a {rows} × {cols} world, "
                                   f"but this environment is {env.rows} × {env.cols}")
         if env is not None and not np.array_equal(_grid_of(env)[2], valid):
             raise QTableFileError(f"{path} holds a Q-table for a world with other walls/limits "
                                   "(other moves are possible), not for this environment")
-        initial = header.get("initial", 0.0)
-        if isinstance(initial, bool) or not isinstance(initial, (int, float)) or not np.isfinite(initial):
-            raise QTableFileError(f"{path} is damaged: its initial value {initial!r} is not a number")
         table = object.__new__(cls)
         table.rows, table.cols, table.n_states = rows, cols, rows * cols
-        table.initial = float(initial)
+        table.initial = float(header["initial"])
         table.values, table.valid = values, valid
         return table
 
     def __repr__(self) -> str:
         return f"QTable({self.rows} × {self.cols}, initial={self.initial:g})"
+
+
+def _read_table(path: Path) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Header and arrays of a Q-table file, each checked before the next is read."""
+    with NpzReader(path) as archive:
+        try:
+            archive.require(_MEMBERS)
+            header = parse_json(archive.text("header"))
+        except FileProblem as problem:
+            raise FileProblem(f"not a crawlerlib Q-table file: {problem} "
+                              "(save one with Q.save(path))") from None
+        problem = header_problem(header, FORMAT, VERSION, "Q-table") \
+            or unknown_key_problem(header, _HEADER_KEYS, "its header")
+        if problem:
+            raise FileProblem(problem)
+        rows, cols = header.get("rows"), header.get("cols")
+        if not all(_is_size(n) for n in (rows, cols)):
+            raise FileProblem(f"damaged: its grid of {_short(rows)} × {_short(cols)} is not one of "
+                              f"1 to {MAX_SIDE} rows and columns")
+        shape = (rows * cols, N_ACTIONS)
+        try:
+            values = archive.array("values", "fiu", shape).astype(float)
+            valid = archive.array("valid", "b", shape, itemsize=1)
+        except ShapeMismatch as problem:
+            raise FileProblem(f"damaged: its arrays do not match its {rows} × {cols} grid "
+                              f"({problem})") from None
+        except DamagedArchive:
+            raise
+        except FileProblem as problem:
+            raise FileProblem(f"damaged: {problem}") from None
+    problem = _table_problem(header, values, valid)
+    if problem:
+        raise FileProblem(f"damaged: {problem}")
+    return header, values, valid
+
+
+def _table_problem(header: dict, values: np.ndarray, valid: np.ndarray) -> str | None:
+    """What :meth:`QTable.load` would refuse in a table's content (shared with save)."""
+    rows, cols = header.get("rows"), header.get("cols")
+    if not all(_is_size(n) for n in (rows, cols)):
+        return f"its grid of {_short(rows)} × {_short(cols)} is not one of 1 to {MAX_SIDE} rows and columns"
+    shape = (rows * cols, N_ACTIONS)
+    if values.shape != shape or valid.shape != shape or values.dtype.kind not in "fiu" \
+            or valid.dtype.kind != "b":
+        return f"its arrays do not match its {rows} × {cols} grid"
+    if not np.all(np.isfinite(values)):
+        state, action = np.argwhere(~np.isfinite(values))[0]
+        return (f"it holds values that are not finite (state {state}, action {action} is "
+                f"{values[state, action]}); Q-values must be finite numbers")
+    initial = header.get("initial")
+    if isinstance(initial, bool) or not isinstance(initial, (int, float)) or not np.isfinite(initial):
+        return f"its initial value {_short(initial)} is not a number"
+    return None
+
+
+def _is_size(n: object) -> bool:
+    return isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_SIDE
+
+
+def _short(value: object, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _grid_of(env) -> tuple[int, int, np.ndarray]:

@@ -144,9 +144,10 @@ def test_a_plain_npy_file_is_not_a_table(tmp_path):
     (good_header(version=2), "format version 2"),
     (good_header(version="1"), "format version '1'"),
     (good_header(rows=4), "do not match its 4 × 4 grid"),
-    (good_header(rows="3"), "do not match"),
-    (good_header(rows=0, cols=0), "do not match"),
-    (good_header(rows=True), "do not match"),
+    (good_header(rows="3"), r"grid of '3' × 4 is not one of 1 to 1000 rows and columns"),
+    (good_header(rows=0, cols=0), "grid of 0 × 0 is not one of 1 to 1000"),
+    (good_header(rows=True), "grid of True × 4 is not one of"),
+    (good_header(rows=1001, cols=1), "grid of 1001 × 1 is not one of"),
     (good_header(initial="zero"), "initial value 'zero' is not a number"),
     (good_header(initial=None), "initial value None is not a number"),
 ])
@@ -228,6 +229,6 @@ def test_an_object_array_file_never_mentions_pickle(tmp_path):
     path = tmp_path / "q.npz"
     np.savez(path, header=np.array(json.dumps(good_header())), values=np.array([None] * 48, dtype=object),
              valid=np.ones((12, 4), bool))
-    with pytest.raises(cl.QTableFileError, match="not a crawlerlib Q-table file") as info:
+    with pytest.raises(cl.QTableFileError, match=r"damaged: its values array holds Python objects") as info:
         cl.QTable.load(path)
     assert "pickle" not in str(info.value).lower()
