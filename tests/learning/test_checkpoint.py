@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.learning.checkpoint import Checkpoint, model_path_for, resume_model_based, resume_qtable
+from crawlerlib.learning.checkpoint import (
+    Checkpoint,
+    SaveRescued,
+    model_path_for,
+    resume_model_based,
+    resume_qtable,
+)
 
 
 class FailingWorld(cl.GridWorld):
@@ -106,3 +112,51 @@ def test_a_model_based_run_saves_its_model_and_resumes_with_it(tmp_path):
     assert np.array_equal(again.counts, learner.counts)
     assert np.allclose(Q2.values, Q.values, atol=1e-4)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robot_q.model.npz", "robot_q.npz"]
+
+
+# --- a save that fails ---------------------------------------------------------------------
+
+
+@pytest.fixture
+def full_disk(monkeypatch, tmp_path):
+    """Saving into tmp_path/"full" fails as on a full disk; the rescue folder is a fresh home."""
+    import errno
+
+    full, home = tmp_path / "full", tmp_path / "home"
+    real_save = cl.QTable.save
+
+    def save(self, path):
+        if full in type(path)(path).parents:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real_save(self, path)
+
+    monkeypatch.setattr(cl.QTable, "save", save)
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("USERPROFILE", str(home))
+    return full / "q.npz", home
+
+
+def test_a_failing_save_keeps_the_table_in_a_rescue_file_and_the_run_goes_on(full_disk):
+    path, home = full_disk
+    env = cl.recorded_robot()
+    Q = cl.QTable(env)
+    checkpoint = Checkpoint(Q, path, every=10)
+    with pytest.warns(SaveRescued, match="No space left on device") as caught:
+        checkpoint.run(_experiment(env, Q, steps=100))
+    assert len(caught) == 1  # one warning, not one per checkpoint
+    assert checkpoint.steps == 100 and checkpoint.unsaved_steps == 0  # the run went on
+    rescued = checkpoint.rescued
+    assert rescued is not None and home in rescued.parents and str(rescued) in str(caught[0].message)
+    assert np.array_equal(cl.QTable.load(rescued, env).values, Q.values)  # the last state saved
+    assert "No space left" in str(checkpoint.save_error) and not path.exists()
+
+
+def test_without_rescue_a_failing_save_raises_once_not_twice(full_disk):
+    path, _ = full_disk
+    env = cl.recorded_robot()
+    Q = cl.QTable(env)
+    checkpoint = Checkpoint(Q, path, every=10, rescue=False)
+    with pytest.raises(OSError, match="No space left") as caught:
+        checkpoint.run(_experiment(env, Q, steps=100))
+    assert caught.value.__context__ is None  # no second save error on top of the first
+    assert checkpoint.steps == 10
