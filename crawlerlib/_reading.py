@@ -31,6 +31,8 @@ from math import prod
 import numpy as np
 from numpy.lib import format as npy_format
 
+from crawlerlib._validate import short_repr
+
 #: The largest text file (grid-world JSON or XML) a loader reads, in bytes.
 MAX_TEXT_BYTES = 16 * 2**20
 #: The largest ``.npz`` archive (a Q-table or a learned model) a loader opens, in bytes.
@@ -117,7 +119,7 @@ def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
     document: dict = {}
     for key, value in pairs:
         if key in document:
-            raise FileProblem(f"the key {_short(key)} appears twice in one JSON object; "
+            raise FileProblem(f"the key {short_repr(key)} appears twice in one JSON object; "
                               "each key may appear once")
         document[key] = value
     return document
@@ -134,18 +136,13 @@ def _no_constant(name: str) -> float:
     raise FileProblem(f"{name} is not a number JSON allows (values must be finite numbers)")
 
 
-def _short(value: object, limit: int = 40) -> str:
-    """``repr(value)``, cut to ``limit`` characters (a hostile file may hold huge strings)."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
 
 def unknown_key_problem(keys: Iterable[str], allowed: Iterable[str], where: str) -> str | None:
     """``"<where>: unknown key 'rigth' (did you mean 'right'?); allowed: ..."``, or ``None``."""
     allowed = list(allowed)
     for key in keys:
         if key not in allowed:
-            return f"{where}: unknown {_key_word(where)} {_short(key)}{suggest(key, allowed)}; " \
+            return f"{where}: unknown {_key_word(where)} {short_repr(key)}{suggest(key, allowed)}; " \
                    f"allowed: {', '.join(allowed)}"
     return None
 
@@ -209,7 +206,7 @@ class NpzReader:
             raise FileProblem(f"it has no {missing[0]} array")
         extra = sorted(self.names - set(expected))
         if extra:
-            raise FileProblem(f"it holds an array {_short(extra[0])} that ours never hold"
+            raise FileProblem(f"it holds an array {short_repr(extra[0])} that ours never hold"
                               f"{suggest(extra[0], expected)}; allowed: {', '.join(expected)}")
 
     def text(self, name: str, limit: int = MAX_HEADER_CHARS) -> str:
@@ -240,7 +237,7 @@ class NpzReader:
                 raise FileProblem(f"its {name} array has items of {dtype.itemsize} bytes; "
                                   f"at most {itemsize} are allowed")
             if tuple(found) != tuple(shape):
-                raise ShapeMismatch(f"its {name} array has shape {_short(tuple(found), 60)}, "
+                raise ShapeMismatch(f"its {name} array has shape {short_repr(tuple(found), 60)}, "
                                   f"not {tuple(shape)}")
             size = prod(shape) * dtype.itemsize
             data = member.read(size)

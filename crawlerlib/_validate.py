@@ -94,3 +94,13 @@ def checked_property(name: str, low: float | None = None, high: float | None = N
                                          low_open=low_open, high_open=high_open))
 
     return property(lambda self: getattr(self, attr), setter)
+
+
+def short_repr(value: object, limit: int = 40) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for messages about values that may come
+    from a hostile file (a huge string, or an int too long for Python to print)."""
+    try:
+        text = repr(value)
+    except ValueError:  # int beyond sys.get_int_max_str_digits()
+        return "a number with thousands of digits"
+    return text if len(text) <= limit else text[: limit - 1] + "…"

@@ -189,7 +189,12 @@ def batch_run(env, algorithm: str = "q_learning", *, seeds: int | Sequence[int] 
                                 check_number("min_epsilon", min_epsilon, 0, 1))
     names = ["alpha", "gamma", "epsilon", "initial"] + (["lam"] if algorithm in WITH_TRACES else [])
     given = {"alpha": alpha, "gamma": gamma, "epsilon": epsilon, "initial": initial, "lam": lam}
-    params = _grid(_check_seeds(seeds), {name: _check_list(name, given[name]) for name in names})
+    lists = {name: _check_list(name, given[name]) for name in names}
+    if schedule.minimum > min(lists["epsilon"]):
+        raise ValueError(f"min_epsilon ({schedule.minimum:g}) must not be above epsilon "
+                         f"({min(lists['epsilon']):g}): ε decays down to min_epsilon, so start "
+                         "with a higher epsilon or lower the minimum (as cl.EpsilonGreedy)")
+    params = _grid(_check_seeds(seeds), lists)
     valid = np.asarray(env.valid, dtype=bool).reshape(-1, N_ACTIONS)
     table = None if Q0 is None else _check_table(Q0, valid)
     runner = _BatchLearner(env, algorithm, params, schedule, check_choice("traces", traces, TRACES),
@@ -253,8 +258,8 @@ class _EpsilonSchedule:
             decayed = epsilon - t * (epsilon - self.minimum) / self.steps
         else:
             return epsilon
-        # EpsilonGreedy never decays below min_epsilon, and never raises ε up to it.
-        return np.where(epsilon > self.minimum, np.maximum(self.minimum, decayed), epsilon)
+        # EpsilonGreedy never decays below min_epsilon (batch_run refuses a minimum above ε).
+        return np.maximum(self.minimum, decayed)
 
 
 # --- the vectorised learner ---------------------------------------------------------------

@@ -40,7 +40,7 @@ from crawlerlib._reading import (
     parse_json,
     unknown_key_problem,
 )
-from crawlerlib._validate import check_int, check_number
+from crawlerlib._validate import check_int, check_number, short_repr
 from crawlerlib.learning.agent import Transition
 from crawlerlib.learning.planning import value_iteration_sweeps
 from crawlerlib.worlds.actions import N_ACTIONS
@@ -263,8 +263,8 @@ def _read_model(path: Path, Q) -> dict[str, np.ndarray]:
         if problem:
             raise FileProblem(problem)
         if (header.get("rows"), header.get("cols")) != (Q.rows, Q.cols):
-            raise FileProblem(f"it holds a model of a {_short(header.get('rows'))} × "
-                              f"{_short(header.get('cols'))} world, but this Q-table is "
+            raise FileProblem(f"it holds a model of a {short_repr(header.get('rows'))} × "
+                              f"{short_repr(header.get('cols'))} world, but this Q-table is "
                               f"{Q.rows} × {Q.cols}")
         shapes = {"visits": (n, N_ACTIONS), "mean_reward": (n, N_ACTIONS),
                   "counts": (n, N_ACTIONS, n), "terminal": (n,)}
@@ -305,7 +305,3 @@ def _model_problem(arrays: dict, Q) -> str | None:
         return "it is for a world with other walls/limits: it has tried moves this world does not allow"
     return None
 
-
-def _short(value: object, limit: int = 40) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 1] + "…"

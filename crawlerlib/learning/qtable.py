@@ -27,7 +27,7 @@ from crawlerlib._reading import (
     parse_json,
     unknown_key_problem,
 )
-from crawlerlib._validate import check_number
+from crawlerlib._validate import check_number, short_repr
 from crawlerlib.worlds.actions import N_ACTIONS
 
 FORMAT = "crawlerlib.qtable"
@@ -73,7 +73,7 @@ class QTable:
         else:
             array = np.asarray(value)
             if array.dtype.kind not in "fiu":
-                raise ValueError(f"Q-values must be numbers, got {_short(value)} for {self._where(key)}")
+                raise ValueError(f"Q-values must be numbers, got {short_repr(value)} for {self._where(key)}")
             if not np.isfinite(array).all():
                 raise ValueError(self._not_finite(key, value))
         self.values[key] = value
@@ -117,10 +117,10 @@ class QTable:
     def _where(self, key) -> str:
         if type(key) is tuple and len(key) == 2 and all(type(k) is int for k in key):
             return f"state {key[0]}, action {key[1]}"
-        return f"Q[{_short(key)}]"
+        return f"Q[{short_repr(key)}]"
 
     def _not_finite(self, key, value) -> str:
-        return (f"Q-values must be finite numbers (no NaN or infinity), got {_short(value)} "
+        return (f"Q-values must be finite numbers (no NaN or infinity), got {short_repr(value)} "
                 f"for {self._where(key)}")
 
     def action_values(self, state: int) -> np.ndarray:
@@ -237,7 +237,7 @@ def _read_table(path: Path) -> tuple[dict, np.ndarray, np.ndarray]:
             raise FileProblem(problem)
         rows, cols = header.get("rows"), header.get("cols")
         if not all(_is_size(n) for n in (rows, cols)):
-            raise FileProblem(f"damaged: its grid of {_short(rows)} × {_short(cols)} is not one of "
+            raise FileProblem(f"damaged: its grid of {short_repr(rows)} × {short_repr(cols)} is not one of "
                               f"1 to {MAX_SIDE} rows and columns")
         shape = (rows * cols, N_ACTIONS)
         try:
@@ -260,7 +260,8 @@ def _table_problem(header: dict, values: np.ndarray, valid: np.ndarray) -> str |
     """What :meth:`QTable.load` would refuse in a table's content (shared with save)."""
     rows, cols = header.get("rows"), header.get("cols")
     if not all(_is_size(n) for n in (rows, cols)):
-        return f"its grid of {_short(rows)} × {_short(cols)} is not one of 1 to {MAX_SIDE} rows and columns"
+        return (f"its grid of {short_repr(rows)} × {short_repr(cols)} is not one of 1 to {MAX_SIDE} "
+                "rows and columns")
     shape = (rows * cols, N_ACTIONS)
     if values.shape != shape or valid.shape != shape or values.dtype.kind not in "fiu" \
             or valid.dtype.kind != "b":
@@ -271,17 +272,13 @@ def _table_problem(header: dict, values: np.ndarray, valid: np.ndarray) -> str |
                 f"{values[state, action]}); Q-values must be finite numbers")
     initial = header.get("initial")
     if isinstance(initial, bool) or not isinstance(initial, (int, float)) or not np.isfinite(initial):
-        return f"its initial value {_short(initial)} is not a number"
+        return f"its initial value {short_repr(initial)} is not a number"
     return None
 
 
 def _is_size(n: object) -> bool:
     return isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_SIDE
 
-
-def _short(value: object, limit: int = 40) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _grid_of(env) -> tuple[int, int, np.ndarray]:

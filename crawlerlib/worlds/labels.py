@@ -11,7 +11,10 @@ import re
 
 import numpy as np
 
-_LABEL = re.compile(r"^([A-Z]+)(\d+)$")
+from crawlerlib._validate import short_repr
+
+# Bounded: a label from a hostile file cannot make a huge number (ASCII digits only).
+_LABEL = re.compile(r"([A-Z]{1,7})([0-9]{1,9})")
 
 
 def column_letters(col: int) -> str:
@@ -36,9 +39,9 @@ def parse_cell(cell: object, rows: int, cols: int) -> tuple[int, int]:
         ValueError: if the cell is malformed or outside the ``rows × cols`` grid.
     """
     if isinstance(cell, str):
-        match = _LABEL.match(cell.strip().upper())
+        match = _LABEL.fullmatch(cell.strip().upper())
         if not match:
-            raise ValueError(f"cell must look like 'A3' (column letter, row number), got {cell!r}")
+            raise ValueError(f"cell must look like 'A3' (column letter, row number), got {short_repr(cell)}")
         col = 0
         for letter in match.group(1):
             col = col * 26 + (ord(letter) - ord("A") + 1)
@@ -50,13 +53,15 @@ def parse_cell(cell: object, rows: int, cols: int) -> tuple[int, int]:
             raise ValueError(f"state must be between 0 and {rows * cols - 1}, got {cell!r}")
         row, col = divmod(int(cell), cols)
     else:
-        raise ValueError(f"cell must be a label like 'A3', a (row, col) pair or a state index, got {cell!r}")
+        raise ValueError(f"cell must be a label like 'A3', a (row, col) pair or a state index, "
+                         f"got {short_repr(cell)}")
     if not (0 <= row < rows and 0 <= col < cols):
         last = cell_label(rows - 1, cols - 1)
-        raise ValueError(f"cell {cell!r} is outside the {rows} × {cols} grid (A0 … {last})")
+        raise ValueError(f"cell {short_repr(cell)} is outside the {rows} × {cols} grid (A0 … {last})")
     return row, col
 
 
 def _is_whole(value: object) -> bool:
     """An int or numpy integer, but not a bool (True is not cell 1)."""
     return hasattr(value, "__index__") and not isinstance(value, (bool, np.bool_))
+

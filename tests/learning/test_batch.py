@@ -122,8 +122,8 @@ def test_ties_are_broken_at_random():
 
 @pytest.mark.parametrize("decay, kwargs", [
     ("constant", {}), ("exponential", {"rate": 0.05, "minimum": 0.02}),
-    ("linear", {"steps": 30, "minimum": 0.05}), ("linear", {"steps": 30, "minimum": 0.5}),
-    ("exponential", {"rate": 0.05, "minimum": 0.5}),
+    ("linear", {"steps": 30, "minimum": 0.05}), ("linear", {"steps": 30, "minimum": 0.3}),
+    ("exponential", {"rate": 0.05, "minimum": 0.25}),
 ])
 def test_the_epsilon_schedule_is_epsilon_greedy_s(decay, kwargs):
     settings = {"rate": 0.01, "steps": 1000, "minimum": 0.0, **kwargs}
@@ -133,6 +133,15 @@ def test_the_epsilon_schedule_is_epsilon_greedy_s(decay, kwargs):
     for t in range(60):
         assert schedule.at(np.array([0.3]), t)[0] == pytest.approx(policy.epsilon, abs=1e-12)
         policy.after_step()
+
+
+@pytest.mark.parametrize("epsilon", [0.1, [0.3, 0.1]])
+def test_a_minimum_above_epsilon_is_refused_as_by_epsilon_greedy(epsilon):
+    with pytest.raises(ValueError, match=r"min_epsilon \(0.2\) must not be above epsilon \(0.1\)"):
+        batch_run(cl.recorded_robot(), seeds=2, steps=5, epsilon=epsilon, decay="linear",
+                  min_epsilon=0.2)
+    with pytest.raises(ValueError, match="must not be above epsilon"):
+        cl.EpsilonGreedy(cl.QTable(cl.recorded_robot()), 0.1, min_epsilon=0.2)
 
 
 @pytest.mark.parametrize("decay, settings", [("linear", {"decay_steps": 150}),
