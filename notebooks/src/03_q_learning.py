@@ -3,15 +3,17 @@
 # %% [markdown]
 # # Lesson 03 — Q-learning: learning without a model
 #
-# **Time:** about 75 minutes.
+# **Time:** about 75 minutes (the update: 10, the loop: 20, the library's run and seeds: 10,
+# γ: 5, tar → grass: 15, exercise 3: 10, saving and the dashboard: 5).
 #
 # **You will**
-# - write the Q-learning update (the paper's Algorithm 1) and check it;
+# - write the Q-learning update (the paper's Algorithm 1), then the whole agent–environment
+#   loop: ε-greedy over the possible moves, the update, and a greedy evaluation;
 # - let the robot learn a gait from its own experience and read what it learned: the
 #   reward curve and the Q-value grid;
-# - run the experiments of the paper's lab over many seeds: what γ and α do, on the
-#   noisy simulator too;
-# - see the robot adapt when the ground changes from tar to grass mid-run;
+# - run the experiments of the paper's lab over many seeds: what γ does, and what α does
+#   when the robot is carried from tar onto grass, against a robot that stops learning;
+# - choose α and ε for a robot whose floor keeps changing;
 # - save what it learned and use it again.
 #
 # Value iteration (lesson 02) needed the reward table. A robot on a new floor has no
@@ -58,13 +60,91 @@ def q_update(Q, s, a, r, s_next, alpha, gamma):
 cl.lessons.check_td_update(q_update)
 
 # %% [markdown]
-# ## 2. The robot learns
+# ## 2. The agent–environment loop
 #
-# `cl.QLearning` is the library's version of your update (it also knows which moves are
-# possible, so `max` skips moves beyond a joint's limit). The rest is the paper's
-# Algorithm 2: a Q-table, an ε-greedy policy (mostly the best move so far, a random one
-# with probability ε — lesson 04 is about that), an agent that acts, and the learner
-# watching every step. The paper's robot learned in one episode of 300 steps; on the
+# The update is one line of Algorithm 2, the paper's loop: observe the state, choose a
+# move, make it, observe the reward and the next state, update, repeat. You write it now.
+#
+# Two things a real robot adds. A joint at its limit cannot move further: the environment
+# says which moves are possible in `info["action_mask"]` (1 = possible), and an agent must
+# choose only among those — when exploring *and* when choosing the best move. And the
+# values of impossible moves are never updated: they stay at their starting value, 0.
+# Think about what that does to `max Q(s', ·)` in a cell where every possible move costs
+# reward.
+#
+# ### Exercise 2 — learn, then walk
+#
+# Write two functions. `learn(env, Q, steps, alpha, gamma, epsilon, rng)` starts with
+# `state, info = env.reset()` and makes `steps` moves: ε-greedy over the possible moves
+# (`rng.random()`, `rng.choice(possible)`), `env.step(action)`, the Q-learning update with
+# the max over the moves possible in the next state, in place in the numpy array `Q`
+# (`Q[s, a]`). It returns the list of rewards. `walk(env, Q, steps)` does the same with
+# learning off and no exploring — the greedy policy, evaluated — and returns its rewards.
+# `np.flatnonzero(info["action_mask"])` lists the possible moves.
+
+# %% tags=["exercise"]
+import numpy as np
+
+
+def learn(env, Q, steps, alpha, gamma, epsilon, rng):
+    ### BEGIN SOLUTION
+    state, info = env.reset()
+    rewards = []
+    for _ in range(steps):
+        possible = np.flatnonzero(info["action_mask"])
+        if rng.random() < epsilon:
+            action = int(rng.choice(possible))
+        else:
+            action = int(possible[np.argmax(Q[state, possible])])
+        next_state, reward, terminated, truncated, info = env.step(action)
+        possible_next = np.flatnonzero(info["action_mask"])
+        delta = reward + gamma * Q[next_state, possible_next].max() - Q[state, action]
+        Q[state, action] += alpha * delta
+        rewards.append(reward)
+        state = next_state
+    return rewards
+    ### END SOLUTION
+
+
+def walk(env, Q, steps):
+    ### BEGIN SOLUTION
+    state, info = env.reset()
+    rewards = []
+    for _ in range(steps):
+        possible = np.flatnonzero(info["action_mask"])
+        action = int(possible[np.argmax(Q[state, possible])])
+        state, reward, terminated, truncated, info = env.step(action)
+        rewards.append(reward)
+    return rewards
+    ### END SOLUTION
+
+# %%
+loop_ok = cl.lessons.check_learning_loop(learn, walk)
+
+# %% [markdown]
+# The check ran your loop on tiny worlds built to show the classic mistakes: one where
+# every possible move is negative (there the max over all four entries of `Q[s_next]`
+# picks an impossible move's 0), one where an impossible move holds the largest value, and
+# a walk that must leave `Q` alone. Now your loop on the paper's robot — the recorded
+# table with the sensor noise of a real encoder (σ = 1.5 ticks) — for the lab's 300 moves,
+# then 100 greedy moves with learning off:
+
+# %%
+if not loop_ok:   # yours is not right yet: the library's version runs instead
+    learn, walk = cl.lessons.reference_learn, cl.lessons.reference_walk
+noisy_robot = cl.recorded_robot(noise=1.5, seed=0)
+my_Q = np.zeros((25, 4))
+online = learn(noisy_robot, my_Q, 300, 0.5, 0.9, 0.2, np.random.default_rng(0))
+greedy = walk(noisy_robot, my_Q, 100)
+print(f"reward per step while learning: {np.mean(online):.2f}; greedy afterwards: {np.mean(greedy):.2f} "
+      f"(the best gait: {best.reward_per_step:.2f})")
+
+# %% [markdown]
+# ## 3. The library's loop
+#
+# The library has the same loop in parts you can swap: a Q-table, a policy (here
+# ε-greedy), an agent that acts, and a learner (`cl.QLearning`, your update) watching
+# every step; `cl.Experiment` runs them. The paper's robot learned in one episode of 300 steps; on the
 # recorded table we give it 2000 (a little over three minutes of the real robot's servos).
 
 # %% tags=["nbval-ignore-output"]
@@ -100,7 +180,7 @@ ax = cl.plots.reward_per_step(history.rewards, window=50, best=best.reward_per_s
 ax = cl.plots.q_values(Q, world)
 
 # %% [markdown]
-# ## 3. One run is not an experiment
+# ## 4. One run is not an experiment
 #
 # Learning is random: another seed explores differently and may end in another gait.
 # `cl.batch_run` runs many independent learners at once (the same update, vectorised),
@@ -117,7 +197,7 @@ print(cl.lessons.sweep_table(runs, show_gait=True))
 # in 2000 steps — some settle in a worse cycle. Lesson 04 shows how better exploration
 # helps.
 #
-# ## 4. γ: near-sighted robots learn near-sighted gaits
+# ## 5. γ: near-sighted robots learn near-sighted gaits
 #
 # Lesson 02 planned with γ = 0.5 and got a gait that walks backwards. Does a learning
 # robot do the same?
@@ -132,81 +212,75 @@ print(cl.lessons.sweep_table(runs, by="gamma", show_gait=True))
 # the near-sighted D4 → E4 cycle that value iteration planned for γ = 0.5. γ is part of
 # the *question* the robot answers, not just a knob of the learner.
 #
-# ## 5. α on the noisy simulator
+# ## 6. α: the paper's tar → grass experiment
 #
-# The recorded table gives the same reward for a move every time. A real encoder does
-# not: the simulator adds sensor noise (here 5 ticks, as big as some of the rewards).
-# Each update then follows a noisy target, and α says how much one noisy reward moves
-# the estimate. Four values of α, 100 seeds each, learning from scratch:
-
-# %%
-noisy = cl.CrawlerSim(noise=5.0)
-runs = cl.batch_run(noisy, "q_learning", seeds=100, steps=2000, alpha=[0.05, 0.2, 0.5, 0.9],
-                    gamma=0.9, epsilon=0.2, track_gait=True)
-print("the simulator's best gait:", cl.best_gait(noisy))
-print(cl.lessons.sweep_table(runs, by="alpha"))
-
-# %% [markdown]
-# The last column is the share of all steps at which the greedy policy walked the best
-# gait. Too small an α learns too slowly: after 2000 steps most runs have still not found
-# the best gait. Too large an α follows every unlucky reading, and the greedy gait keeps
-# jumping to worse ones. In between works best — the trade-off students in the paper's
-# lab find by moving the α slider.
-
-# %%
-ax = cl.plots.parameter_sweep(runs, "alpha", metric="gait", log=True,
-                              best=cl.best_gait(noisy).reward_per_step)
-
-# %% [markdown]
-# To see the effect of noise alone, start every run from the values value iteration
-# planned for the simulator — it walks the best gait from the first step — and let it
-# keep learning with noisy rewards (3 ticks). Does it keep the best gait?
-
-# %%
-planned = cl.value_iteration(noisy, gamma=0.9)[1]
-kept = cl.batch_run(cl.CrawlerSim(noise=3.0), "q_learning", seeds=50, steps=1000,
-                    alpha=[0.05, 0.9], gamma=0.9, epsilon=0.1, Q0=planned, track_gait=True)
-print(cl.lessons.sweep_table(kept, by="alpha"))
-
-# %% [markdown]
-# ## 6. From tar to grass
+# In the lab the robot is carried from the tar floor onto grass while it learns. On grass
+# the tip slips and sinks in, so every move earns something else, and the best gait is
+# another one. The paper asks what the learning rate α does then. Its experiment, as the
+# paper ran it: the robot has learned the tar gait (it starts from the values planned for
+# tar), walks 1000 steps on tar, is carried onto grass and walks 2000 more, learning all
+# the time with noisy rewards (σ = 1.5 ticks) and ε = 0.1; α ∈ {0.1, 0.5, 0.9}, 40 seeds
+# each. The yardstick is a **frozen** robot that stops learning and keeps walking the tar
+# gait.
 #
-# In the lab the robot is carried from the tar floor onto grass while it learns. On
-# grass the tip slips and sinks in, so the old gait earns less — and the best gait is a
-# different one. The simulator can change the surface after a number of steps. The
-# robot starts with the tar values (it walks the best tar gait) and keeps learning.
-
-# %% tags=["nbval-ignore-output"]
-ground = cl.CrawlerSim(noise=1.0, surface_change_at=1000)
-Q = cl.QTable(ground)
-Q.values[:] = cl.lessons.finite(planned)      # start from the planned tar values
-agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.1, seed=0))
-agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-history = cl.Experiment(agent, ground, steps=4000, seed=0, progress=True).run()
+# **Predict** before you run: which α earns most in the first 500 steps on grass? Which
+# ends with the best grass gait most often? Does a learning robot earn more than the
+# frozen one, and from when on?
 
 # %%
-grass = cl.CrawlerSim(surface="grass")
-tar_gait = cl.best_gait(cl.CrawlerSim())
-print(f"on tar, steps    1–1000: {history.rewards[:1000].mean():.2f} per step")
-print(f"on grass, steps 1001–2000: {history.rewards[1000:2000].mean():.2f} per step")
-print(f"on grass, steps 3001–4000: {history.rewards[3000:].mean():.2f} per step")
-print(f"the tar gait on grass earns {cl.lessons.cycle_reward(grass, tar_gait.cells):.2f}; "
-      f"the best grass gait {cl.best_gait(grass).reward_per_step:.2f}")
-print("learned gait now:", cl.greedy_cycle(Q, grass, start=ground.state))
+tar, grass = cl.CrawlerSim(), cl.CrawlerSim(surface="grass")
+tar_gait, grass_best = cl.best_gait(tar), cl.best_gait(grass)
+planned = cl.value_iteration(tar, gamma=0.9)[1]
+frozen_on_grass = cl.lessons.cycle_reward(grass, tar_gait.cells)
+carried = cl.lessons.changing_floors([tar, grass, grass], steps_per_floor=1000, alpha=[0.1, 0.5, 0.9],
+                                     epsilon=0.1, noise=1.5, seeds=40, Q0=planned,
+                                     start=tar_gait.cells[0])
+print(f"tar gait {tar_gait}; on grass it earns {frozen_on_grass:.2f}; best grass gait {grass_best}")
+print(cl.lessons.floor_table(carried, block=500, frozen=[tar_gait.reward_per_step] + [frozen_on_grass] * 2,
+                             best=grass_best.reward_per_step))
 
 # %%
-ax = cl.plots.reward_per_step(history.rewards, window=100, best=cl.best_gait(grass).reward_per_step)
-ax.set_title("tar until step 1000, then grass")
-change = ax.axvline(1000, color="#6d4c41", ls=":")
+ax = None
+for alpha in (0.1, 0.5, 0.9):
+    ax = cl.plots.learning_curves(carried.rewards[carried.alpha == alpha], ax=ax, window=100,
+                                  spread="none", label=f"α = {alpha}")
+frozen_line = ax.plot([0, 1000, 1000, 3000], [tar_gait.reward_per_step] * 2 + [frozen_on_grass] * 2,
+                      color="#555555", ls=":", label="frozen tar policy")
+change = ax.axvline(1000, color="#6d4c41", ls="--", lw=1)
+legend = ax.legend(loc="lower right", fontsize=8)
 
 # %% [markdown]
-# When the ground changes, the reward drops at once — for a while even below what the old
-# gait earns on grass, because the tar values are now wrong everywhere: as the visited
-# moves' values fall, the untried ones look better, and the robot tries them. Nobody
-# tells the robot anything; it just keeps learning, and settles on a gait that suits
-# grass. This is why the robot learns *all the time*
-# instead of learning once and stopping.
+# Read the table row by row. When the ground changes, everyone's reward drops at once —
+# the learners' even below the frozen robot's, for a while: the tar values are now wrong
+# everywhere, the visited moves' values fall, the untried ones start to look better, and
+# the robot tries them. The last columns say how that ends for each α; the first block
+# that beats the frozen robot says how long learning costs before it pays. Compare with
+# your prediction: where were you wrong, and why?
+
+# ### Exercise 3 — a new floor every 1000 steps
 #
+# Your robot is moved to a new floor every 1000 steps: tar, grass, tar, grass, starting
+# with the tar values, noisy rewards (σ = 1.5). Choose α and ε so that it earns as much as
+# possible over the 4000 steps. Think first: what does a change of floor need from α?
+# What does ε cost, and does the robot need it to find the new gait? The check runs your
+# settings over 30 seeds and compares them with other settings; several pass.
+
+# %% tags=["exercise"]
+### BEGIN SOLUTION: my_alpha, my_epsilon = ..., ...
+my_alpha, my_epsilon = 0.9, 0.0
+### END SOLUTION
+
+# %%
+cl.lessons.check_floor_settings(my_alpha, my_epsilon)
+
+# %% [markdown] tags=["solution"]
+# *For the teacher:* several settings pass; the check prints what the student's settings
+# earned, what the best settings of its grid earn and what a frozen robot earns. Discuss
+# why a change of floor needs a fast α (the old values must be unlearned), and whether ε
+# is needed at all when a change of floor makes the old gait's values fall by themselves,
+# which already sends a greedy robot trying other moves.
+
+# %% [markdown]
 # ## 7. Save what was learned, and use it again
 #
 # A Q-table is just numbers: `Q.save(path)` writes them to a small `.npz` file (readable
@@ -214,11 +288,14 @@ change = ax.axvline(1000, color="#6d4c41", ls=":")
 # fit the robot's grid.
 
 # %%
+run = int(np.flatnonzero(carried.alpha == 0.5)[0])        # one of the α = 0.5 runs on grass
+Q = cl.QTable(grass)
+Q.values[:] = carried.Q[run]
 path = cl.lessons.scratch_folder() / "grass_q.npz"
 Q.save(path)
 reused = cl.QTable.load(path, env=grass)
 print("loaded", reused, "from", path.name)
-print("its gait on grass:", cl.greedy_cycle(reused, grass, start=ground.state))
+print("its gait on grass:", cl.greedy_cycle(reused, grass, start=int(carried.states[run])))
 
 # %% [markdown]
 # A robot started with the saved table walks its grass gait from the first step — no
@@ -226,11 +303,11 @@ print("its gait on grass:", cl.greedy_cycle(reused, grass, start=ground.state))
 # (ε = 0) with learning switched off (no learner attached) for 200 steps:
 
 # %%
-gait = cl.greedy_cycle(reused, grass, start=ground.state)
+gait = cl.greedy_cycle(reused, grass, start=int(carried.states[run]))
 walker = cl.Agent(cl.Greedy(reused, seed=0))
-walk = cl.Experiment(walker, cl.CrawlerSim(surface="grass", noise=1.0, start=gait.cells[0]),
-                     steps=200, seed=0).run()
-print(f"reward per step with the saved table: {walk.rewards.mean():.2f} "
+reuse = cl.Experiment(walker, cl.CrawlerSim(surface="grass", noise=1.5, start=gait.cells[0]),
+                      steps=200, seed=0).run()
+print(f"reward per step with the saved table: {reuse.rewards.mean():.2f} "
       f"(the gait's own: {gait.reward_per_step:.2f}; the sensor noise adds a little scatter)")
 
 # %% [markdown]
@@ -254,9 +331,11 @@ dashboard
 #   by α times the TD error.
 # - A single run can find the best gait; over many seeds you see how often it does.
 # - γ sets what the robot optimises: with γ = 0.5 it learns the near-sighted gait.
-# - With noisy rewards a large α keeps shaking the gait; a small α is steadier but slower:
-#   the best α lies in between.
-# - Learning never stops, so the robot adapts when the ground changes; a Q-table can be
-#   saved and reused.
+# - An agent chooses and maximises only over the moves it can make; evaluating a policy
+#   means walking it greedily with learning off.
+# - When the floor changes, α decides how fast the old values are unlearned and how much
+#   one noisy reading moves them; measured against a robot that stops learning, learning
+#   costs reward first and pays later — the table over seeds says when, for each α.
+# - A Q-table can be saved and reused.
 #
 # Next lesson: exploration — why the robot sometimes gets stuck, and how to help it.
