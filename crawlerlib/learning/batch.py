@@ -196,6 +196,10 @@ def batch_run(env, algorithm: str = "q_learning", *, seeds: int | Sequence[int] 
                          "with a higher epsilon or lower the minimum (as cl.EpsilonGreedy)")
     params = _grid(_check_seeds(seeds), lists)
     valid = np.asarray(env.valid, dtype=bool).reshape(-1, N_ACTIONS)
+    start = int(env.state_index(env.start))
+    if not valid[start].any():
+        raise ValueError(f"the start cell {env.label(start)} has every move walled off: no run "
+                         "could take a step; choose another start (set_start) or open a side")
     table = None if Q0 is None else _check_table(Q0, valid)
     runner = _BatchLearner(env, algorithm, params, schedule, check_choice("traces", traces, TRACES),
                            episode_steps, bool(track_gait), table)

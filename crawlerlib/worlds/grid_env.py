@@ -85,7 +85,8 @@ class GridEnv(gym.Env):
         return list(self._labels)
 
     def _update_moves(self) -> None:
-        """Recompute ``valid`` (S × 4) and ``successor`` (S × 4) from borders and walls.
+        """Recompute ``valid`` (S × 4), ``successor`` (S × 4) and ``dead_end`` (S,) from
+        borders and walls.
 
         Call after changing ``walls``.
         """
@@ -96,6 +97,8 @@ class GridEnv(gym.Env):
         self.valid = inside & ~self.walls.reshape(self.n_states, N_ACTIONS)
         target = np.where(self.valid, to_row * self.cols + to_col, np.arange(self.n_states)[:, None])
         self.successor = target.astype(np.int64)
+        # A cell with no possible move is a dead end (see GridWorld): entering it ends an episode.
+        self.dead_end = ~self.valid.any(axis=1)
         self._masks = self.valid.astype(np.int8)
         self._masks.flags.writeable = False
         # One row object per state, made once: step() copies a row instead of slicing anew.

@@ -26,7 +26,9 @@ class GridWorld(GridEnv):
         Each cell is a pose of the robot's two joints; each action moves one joint
         by one position. The reward of moving from a cell in a direction is a
         number you choose (or one measured on a robot). Walls block a side of a
-        cell; entering a terminal cell ends the episode. With ``slip > 0`` the
+        cell; entering a terminal cell ends the episode. A cell whose every move is
+        walled off (or leaves the grid) is a *dead end*: entering it ends the
+        episode too, and its value is 0, as a terminal cell's. With ``slip > 0`` the
         world is stochastic: with that probability the move goes in a random
         possible direction instead of the chosen one. With ``reward_noise > 0``
         every reward sampled by :meth:`step` and :meth:`sample_batch` gets
@@ -45,7 +47,7 @@ class GridWorld(GridEnv):
         (``info["invalid_action"]``).
 
     Episode End:
-        Terminated on entering a terminal cell; truncated after ``max_steps``.
+        Terminated on entering a terminal cell or a dead end; truncated after ``max_steps``.
 
     Arguments:
         rows, cols: grid size (the crawler: 5 × 5).
@@ -147,7 +149,7 @@ class GridWorld(GridEnv):
         """Expected rewards and transition outcomes for value iteration."""
         n = self.n_states
         reward_of_move = np.where(self.valid, self.rewards.reshape(n, N_ACTIONS), 0.0)
-        terminal = self.terminal.reshape(n).copy()
+        terminal = self.ends()
         if self.slip == 0.0:
             next_states = self.successor[:, :, None]
             probs = np.ones((n, N_ACTIONS, 1))
@@ -193,7 +195,7 @@ class GridWorld(GridEnv):
         reward = self.rewards.item(state * N_ACTIONS + done)
         if self._reward_noise:  # no draw without noise: a noiseless world samples as before
             reward += self._reward_noise * float(self.np_random.standard_normal())
-        terminated = self.terminal.item(next_state)
+        terminated = self.terminal.item(next_state) or self.dead_end.item(next_state)
         return next_state, reward, terminated, {"executed_action": done}
 
     def sample_batch(self, states: np.ndarray, actions: np.ndarray, rng: np.random.Generator):
@@ -218,7 +220,15 @@ class GridWorld(GridEnv):
         rewards = flat[states, done]
         if self._reward_noise:
             rewards = rewards + self._reward_noise * rng.standard_normal(rewards.shape)
-        return next_states, rewards, self.terminal.reshape(-1)[next_states]
+        return next_states, rewards, self.ends()[next_states]
+
+    def ends(self) -> np.ndarray:
+        """``(S,)``: the states where an episode ends, terminal cells and dead ends.
+
+        This is the one rule for a cell with every move walled off, for worlds built,
+        edited and loaded alike: it is allowed, and it is a dead end whose value is 0.
+        """
+        return self.terminal.reshape(-1) | self.dead_end
 
     @property
     def expected_rewards(self) -> np.ndarray:

@@ -33,8 +33,26 @@ def test_round_trip(tmp_path, name):
 
 
 def _document(**cell):
+    """A 1 × 2 world listing both cells with all four rewards; ``cell`` changes A0."""
+    zero = {"up": 0.0, "down": 0.0, "left": 0.0, "right": 0.0}
     return {"format": "crawlerlib.gridworld", "version": 1, "rows": 1, "cols": 2,
-            "cells": {"A0": {"right": 1.0, **cell}}}
+            "cells": {"A0": {**zero, "right": 1.0, **cell}, "B0": dict(zero)}}
+
+
+@pytest.mark.parametrize("name", ["w.json", "w.gridworld"])
+def test_round_trip_keeps_start_slip_max_steps_and_noise(tmp_path, name):
+    world = cl.GridWorld(2, 3, np.arange(24, dtype=float).reshape(2, 3, 4), start="C1", slip=0.25,
+                         max_steps=None, reward_noise=1.5)
+    loaded = cl.load_gridworld(cl.save_gridworld(world, tmp_path / name))
+    _same(loaded, world)
+    assert (loaded.start, loaded.slip, loaded.max_steps, loaded.reward_noise) == ((1, 2), 0.25, None, 1.5)
+
+
+def test_a_default_world_s_teachingbox_file_has_only_the_teachingbox_attributes():
+    text = to_teachingbox_xml(cl.GridWorld(2, 2))
+    assert '<GridWorld cols="2" rows="2">' in text
+    text = to_teachingbox_xml(cl.GridWorld(2, 2, start="B1", slip=0.5, max_steps=7, reward_noise=2.0))
+    assert '<GridWorld cols="2" rows="2" start="B1" slip="0.5" maxSteps="7" rewardNoise="2.0">' in text
 
 
 @pytest.mark.parametrize("terminal", ["no", "false", 0, 1, None, [True]])
@@ -66,24 +84,41 @@ def test_a_binary_file_is_a_grid_world_file_error(tmp_path):
         cl.load_gridworld(path)
 
 
-def test_a_cell_with_every_move_walled_off_must_be_terminal(tmp_path):
-    document = _document(walls=["right"])  # A0 of a 1 × 2 grid: its only move is walled off
-    with pytest.raises(cl.GridWorldFileError, match="cell A0 is not terminal, but every move"):
-        from_json(json.dumps(document))
-    document["cells"]["A0"]["terminal"] = True
-    world = from_json(json.dumps(document))
-    assert world.terminal[0, 0]
+def test_a_world_with_a_walled_off_cell_saves_and_loads_as_a_dead_end(tmp_path):
+    """Issue 13 item 7: one rule for building and loading -- such a cell is allowed everywhere,
+    a dead end that ends an episode, whose value is 0."""
+    world = cl.GridWorld(3, 3, np.ones((3, 3, 4)), max_steps=None)
+    for action in cl.Action:
+        world.set_wall("B1", action)
+    assert world.dead_end[world.state_index("B1")] and not world.terminal[1, 1]
+    for name in ("w.json", "w.gridworld"):
+        loaded = cl.load_gridworld(cl.save_gridworld(world, tmp_path / name))
+        _same(loaded, world)
+        assert loaded.dead_end[4] and loaded.ends()[4] and not loaded.terminal[1, 1]
 
 
-def test_the_xml_format_is_checked_for_stuck_cells_too():
+def test_a_dead_end_ends_an_episode_and_is_worth_zero():
+    world = cl.GridWorld(1, 3, np.ones((1, 3, 4)), max_steps=None)
+    for action in cl.Action:  # one-sided: B0 can still enter C0, C0 cannot leave
+        world.set_wall("C0", action, both_sides=False)
+    world.reset(seed=0, options={"start": "B0"})
+    assert world.step(int(cl.Action.RIGHT))[2] is True
+    V, Q = cl.value_iteration(world, gamma=0.9)
+    assert V[2] == 0.0 and Q[1, cl.Action.RIGHT] == pytest.approx(1.0)  # 1 + γ · 0
+    model = world.model()
+    assert model.terminal[2] and not model.terminal[1]
+    _, _, terminated = world.sample_batch(np.array([1]), np.array([int(cl.Action.RIGHT)]),
+                                          np.random.default_rng(0))
+    assert terminated.tolist() == [True]
+    result = cl.batch_run(world, seeds=5, steps=200, epsilon=0.5)  # no NaN from the dead end
+    assert np.isfinite(result.Q).all()
+
+
+def test_batch_run_refuses_a_dead_end_start():
     world = cl.GridWorld(1, 2)
-    world.set_wall("A0", "RIGHT")  # both sides: neither cell can move
-    world.set_terminal("B0")
-    text = to_teachingbox_xml(world)
-    with pytest.raises(cl.GridWorldFileError, match="cell A0 is not terminal"):
-        from_teachingbox_xml(text)
-    world.set_terminal("A0")
-    assert from_teachingbox_xml(to_teachingbox_xml(world)).terminal.all()
+    world.set_wall("A0", "RIGHT")
+    with pytest.raises(ValueError, match="start cell A0 has every move walled off"):
+        cl.batch_run(world, seeds=2, steps=5)
 
 
 @pytest.mark.parametrize("bad, message", [(0, "max_steps must be at least 1, got 0"),
