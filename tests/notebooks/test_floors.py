@@ -1,0 +1,90 @@
+"""changing_floors (Q-learning over seeds while the floor changes) and lesson 03's settings check."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import crawlerlib as cl
+from crawlerlib.lessons import checks, floor_check
+from crawlerlib.lessons.floors import changing_floors, floor_table
+
+
+def corridor(reward_right):
+    world = cl.GridWorld(1, 2, max_steps=None)
+    world.set_reward("A0", "RIGHT", reward_right)
+    world.set_reward("B0", "LEFT", 0.0)
+    return world
+
+
+def test_the_floor_changes_after_the_given_steps():
+    runs = changing_floors([corridor(1.0), corridor(-1.0)], steps_per_floor=10, alpha=0.5,
+                           epsilon=0.0, seeds=3)
+    # A0 RIGHT, B0 LEFT, ... : every other step earns the floor's A0 reward
+    assert np.allclose(runs.rewards[:, :10:2], 1.0) and np.allclose(runs.rewards[:, 10::2], -1.0)
+    assert np.allclose(runs.rewards[:, 1::2], 0.0)
+    assert runs.rewards.shape == (3, 20) and len(runs.final_gaits()) == 3
+
+
+def test_settings_are_combined_and_seeded():
+    floors = [cl.CrawlerSim(), cl.CrawlerSim(surface="grass")]
+    a = changing_floors(floors, steps_per_floor=50, alpha=[0.1, 0.9], epsilon=[0.0, 0.2], noise=1.5, seeds=4)
+    b = changing_floors(floors, steps_per_floor=50, alpha=[0.1, 0.9], epsilon=[0.0, 0.2], noise=1.5, seeds=4)
+    assert np.array_equal(a.rewards, b.rewards) and len(a.rewards) == 16
+    assert sorted(set(zip(a.alpha.tolist(), a.epsilon.tolist()))) == [(0.1, 0.0), (0.1, 0.2), (0.9, 0.0),
+                                                                      (0.9, 0.2)]
+    assert np.isclose(a.mean_reward(0.1, 0.0), a.rewards[(a.alpha == 0.1) & (a.epsilon == 0.0)].mean())
+    text = floor_table(a, block=25, frozen=[1.0, 2.0], best=3.0)
+    assert "frozen" in text and "beats frozen from" in text and len(text.splitlines()) == 8
+
+
+def test_a_learner_on_a_changed_floor_finds_its_new_best_gait():
+    tar, grass = cl.CrawlerSim(), cl.CrawlerSim(surface="grass")
+    runs = changing_floors([grass], steps_per_floor=3000, alpha=0.5, epsilon=0.2, noise=0.0, seeds=20)
+    best = cl.best_gait(grass).reward_per_step
+    assert np.mean([g.reward_per_step >= best - 1e-9 for g in runs.final_gaits()]) >= 0.5
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(alpha=1.5), "alpha must be"), (dict(epsilon=-0.1), "epsilon must be"),
+    (dict(seeds=0), "seeds must be"), (dict(steps_per_floor=0), "steps_per_floor must be"),
+])
+def test_bad_settings_are_refused_by_name(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        changing_floors([corridor(1.0)], **kwargs)
+
+
+def test_floors_must_share_their_cells():
+    with pytest.raises(ValueError, match="same cells"):
+        changing_floors([corridor(1.0), cl.GridWorld(2, 2)])
+
+
+# --- the settings check --------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def grid():
+    runs, frozen = floor_check.floor_experiment(list(floor_check.ALPHAS), list(floor_check.EPSILONS))
+    return {(a, e): runs.mean_reward(a, e) for a in floor_check.ALPHAS for e in floor_check.EPSILONS}
+
+
+def test_the_best_setting_of_the_grid_passes(capsys, grid):
+    a, e = max(grid, key=grid.get)
+    assert floor_check.check_floor_settings(a, e)
+    assert capsys.readouterr().out.startswith(checks.PASS)
+
+
+def test_a_poor_setting_fails_with_a_direction_and_no_answer(capsys, grid):
+    a, e = min(grid, key=grid.get)
+    assert not floor_check.check_floor_settings(a, e)
+    out = capsys.readouterr().out
+    assert out.startswith(checks.FAIL) and "hint:" in out and ("α" in out or "exploring" in out)
+    best = max(grid, key=grid.get)
+    assert f"alpha={best[0]}" not in out and "expected" not in out
+
+
+def test_stub_and_nonsense(capsys):
+    assert not floor_check.check_floor_settings(..., ...)
+    assert "not done yet" in capsys.readouterr().out
+    assert not floor_check.check_floor_settings(0.0, 0.1)
+    assert "never learns" in capsys.readouterr().out
