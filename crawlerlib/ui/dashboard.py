@@ -40,9 +40,11 @@ from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor, check_q_table
 from crawlerlib.ui.environments import (
     BAUDRATES,
+    GROUNDS,
     KINDS,
     SERIAL,
     SIMULATION,
+    VIRTUAL,
     Environments,
     PoseDrawer,
     serial_ports,
@@ -51,10 +53,13 @@ from crawlerlib.ui.events import KeyArea
 from crawlerlib.ui.runner import Runner
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
+from crawlerlib.worlds.labels import parse_cell
 
 POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer")
 ALGORITHMS = ("Q-learning", "SARSA", "Q(λ)", "SARSA(λ)", "Model-based")
 WITH_LAMBDA = ("Q(λ)", "SARSA(λ)")
+#: The γ slider's stops: round values (a continuous slider lands on 0.504), and the far-sighted end.
+GAMMAS = tuple(round(0.05 * i, 2) for i in range(20)) + (0.97, 0.98, 0.99, 0.995, 0.999)
 #: The sliders' ranges; the constructor refuses a start value outside them (a slider would clamp it).
 RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
           "temperature": (0.01, 100.0), "lam": (0.0, 1.0)}
@@ -68,6 +73,36 @@ TABS = ("Policy", "Algorithm", "Human trainer", "Environment", "Files")
 #: What to try when learning gets stuck, shown under the speed slider.
 STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimistic, Algorithm tab) "
               "and press Reset.")
+
+
+#: The dashboard's layouts: ``"full"`` (tabs and the live reward table beside the pictures) and
+#: ``"compact"`` (for a lecture: the pictures beside one short row of sliders, the rest folded).
+LAYOUTS = ("full", "compact")
+#: The lab's settings' algorithm names (``cl.LAB_SETTINGS``, as in ``batch_run``) → the dashboard's.
+LAB_ALGORITHMS = {"q_learning": "Q-learning", "sarsa": "SARSA", "q_lambda": "Q(λ)",
+                  "sarsa_lambda": "SARSA(λ)", "model_based": "Model-based"}
+#: The defaults where ``cl.LAB_SETTINGS`` is not there (an older crawlerlib).
+FALLBACK_DEFAULTS = {"algorithm": "Q-learning", "alpha": 0.5, "gamma": 0.9, "epsilon": 0.3, "initial": None}
+
+
+def lab_defaults() -> dict:
+    """The dashboard's starting settings: the lab's (``cl.LAB_SETTINGS``) where they exist."""
+    try:
+        from crawlerlib.learning.settings import LAB_SETTINGS
+    except ImportError:
+        return dict(FALLBACK_DEFAULTS)
+    defaults = dict(FALLBACK_DEFAULTS)
+    algorithm = LAB_ALGORITHMS.get(str(LAB_SETTINGS.get("algorithm")))
+    if algorithm is not None:
+        defaults["algorithm"] = algorithm
+    for key, (low, high) in (("alpha", RANGES["alpha"]), ("gamma", RANGES["gamma"]),
+                             ("epsilon", RANGES["epsilon"])):
+        value = LAB_SETTINGS.get(key)
+        if isinstance(value, (int, float)) and low <= value <= high:
+            defaults[key] = float(value)
+    if isinstance(LAB_SETTINGS.get("initial"), (int, float)):
+        defaults["initial"] = float(LAB_SETTINGS["initial"])
+    return defaults
 
 
 def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
@@ -137,16 +172,29 @@ class LearningDashboard:
 
     _instances: dict[str, weakref.ref] = {}
 
-    def __init__(self, env=None, *, Q=None, policy: str = "ε-greedy", algorithm: str = "Q-learning",
-                 alpha: float = 0.5, gamma: float = 0.9, epsilon: float = 0.3,
+    def __init__(self, env=None, *, Q=None, policy: str = "ε-greedy", algorithm: str | None = None,
+                 alpha: float | None = None, gamma: float | None = None, epsilon: float | None = None,
                  temperature: float = 1.0, lam: float = 0.8, initial: float | None = None,
                  steps: int = 10_000, speed: float | None = 20, seed: int | None = None,
-                 name: str = "LearningDashboard", virtual_options: dict | None = None) -> None:
+                 name: str = "LearningDashboard", virtual_options: dict | None = None,
+                 layout: str = "full", font_scale: float = 1.0) -> None:
         env = _default_env() if env is None else env
+        lab = lab_defaults()
+        algorithm = lab["algorithm"] if algorithm is None else algorithm
+        alpha = lab["alpha"] if alpha is None else alpha
+        gamma = lab["gamma"] if gamma is None else gamma
+        epsilon = lab["epsilon"] if epsilon is None else epsilon
+        if initial is None and Q is None:
+            initial = lab["initial"]
         _check_arguments(env, Q, policy=policy, algorithm=algorithm, initial=initial, steps=steps,
                          speed=speed, seed=seed,
                          values=dict(alpha=alpha, gamma=gamma, epsilon=epsilon,
                                      temperature=temperature, lam=lam))
+        check_choice("layout", layout, LAYOUTS)
+        self.layout = layout
+        self.font_scale = check_number("font_scale", font_scale, 0.5, 3.0)
+        # the drawings' size (before the zoom): two of them side by side fit 1024 px at 1.5
+        self._size = {"width": 320, "height": 150} if layout == "compact" else {"width": 380, "height": 170}
         self._close_previous(name)
         self.name = name
         self.lock = threading.RLock()
@@ -170,10 +218,12 @@ class LearningDashboard:
         self._best = BestGaitCache()
         self._poses = PoseDrawer(env.rows, env.cols)
         self._last_transition = None
+        self._fresh = True  # nothing stepped since the start, a Reset or a switch of environment
         self._syncing = False
-        self._rate = (time.monotonic(), 0, 0.0)  # (time, steps, steps per second) for the read-out
+        self._message = ""  # the last event's line (HTML), shown after the state in the status line
+        self._rate = (time.monotonic(), 0, None)  # (time, steps, steps per second) for the read-out
         self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True,
-                                   editing=False)
+                                   editing=False, zoom=self.font_scale)
         self.experiment = self._new_experiment(env, steps)
         self._build(policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed)
         self.runner = Runner(self._step_once, self.redraw, on_error=self._show_error,
@@ -198,8 +248,9 @@ class LearningDashboard:
     # --- widgets ----------------------------------------------------------------------------
 
     def _build(self, policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed):
-        slider = dict(continuous_update=True, style={"description_width": "100px"},
-                      layout=widgets.Layout(width="350px"))
+        compact = self.layout == "compact"
+        slider = dict(continuous_update=True, style={"description_width": "62px" if compact else "100px"},
+                      layout=widgets.Layout(width="235px" if compact else "350px"))
         # Controls
         self.start_button = widgets.Button(description="Start", icon="play", button_style="success")
         self.pause_button = widgets.Button(description="Pause", icon="pause")
@@ -215,9 +266,11 @@ class LearningDashboard:
                                                     description="steps/episode",
                                                     style={"description_width": "100px"},
                                                     layout=widgets.Layout(width="200px"))
-        self.counter = widgets.HTML()
-        self.status = widgets.HTML()
-        self.hint = widgets.HTML(f'<span style="color:#616161">{svg.escape(STUCK_HINT)}</span>')
+        # Fixed heights: a line that appears or changes never pushes the controls down.
+        self.counter = widgets.HTML(layout=widgets.Layout(min_height="22px"))
+        self.status = widgets.HTML(layout=widgets.Layout(min_height="22px"))
+        self.hint = widgets.HTML(f'<span style="color:#616161">{svg.escape(STUCK_HINT)}</span>',
+                                 layout=widgets.Layout(min_height="20px"))
         # Policy
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
         self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
@@ -240,8 +293,9 @@ class LearningDashboard:
                                                    description="algorithm")
         self.alpha_slider = widgets.FloatSlider(value=alpha, min=RANGES["alpha"][0], max=1, step=0.01,
                                                 description="α", **slider)
-        self.gamma_slider = widgets.FloatSlider(value=gamma, min=0, max=RANGES["gamma"][1], step=0.001,
-                                                description="γ", readout_format=".3f", **slider)
+        gammas = sorted(set(GAMMAS) | {float(gamma)})
+        self.gamma_slider = widgets.SelectionSlider(options=[(f"{g:g}", g) for g in gammas],
+                                                    value=float(gamma), description="γ", **slider)
         self.lambda_slider = widgets.FloatSlider(value=lam, min=0, max=1, step=0.01,
                                                  description="λ", **slider)
         self.initial_field = widgets.FloatText(value=initial, description="initial Q",
@@ -262,6 +316,10 @@ class LearningDashboard:
         self.demo_label = widgets.HTML("no demonstration recorded")
         # Environment
         self.environment_buttons = widgets.ToggleButtons(options=KINDS, value=SIMULATION)
+        self.surface_buttons = widgets.ToggleButtons(
+            options=GROUNDS, value=self.environments.surface, description="surface",
+            tooltips=("the usual ground", "grass: less grip, the best gait changes"),
+            style={"button_width": "70px"})
         self.port_dropdown = widgets.Combobox(options=tuple(serial_ports()), description="port",
                                               placeholder="/dev/ttyUSB0 or COM3", ensure_option=False)
         self.refresh_ports_button = widgets.Button(description="", icon="refresh",
@@ -282,13 +340,20 @@ class LearningDashboard:
         self.reward_plot = widgets.HTML()
         self.gait_view = widgets.HTML()
 
+        self.serial_row = widgets.HBox([self.port_dropdown, self.refresh_ports_button, self.baud_dropdown])
+
         self._wire()
+        in_row = (self.epsilon_slider, self.alpha_slider, self.gamma_slider) if compact else ()
+
+        def box(children):
+            return widgets.VBox([child for child in children if child is not None and child not in in_row])
+
         tabs = widgets.Tab(children=[
-            widgets.VBox([self.policy_dropdown, self.epsilon_slider, self.decay_dropdown,
-                          self.decay_rate_slider, self.decay_steps_slider, self.temperature_slider,
-                          self.evaluate_button]),
-            widgets.VBox([self.algorithm_dropdown, self.alpha_slider, self.gamma_slider, self.lambda_slider,
-                          self.initial_field]),
+            box([self.policy_dropdown, self.epsilon_slider, self.decay_dropdown,
+                 self.decay_rate_slider, self.decay_steps_slider, self.temperature_slider,
+                 self.evaluate_button]),
+            box([self.algorithm_dropdown, self.alpha_slider, self.gamma_slider, self.lambda_slider,
+                 self.initial_field, self.episode_steps if compact else None]),
             widgets.VBox([widgets.HBox([widgets.HTML(layout=widgets.Layout(width="94px")),
                                         self.move_buttons[Action.UP]]),
                           widgets.HBox([self.move_buttons[Action.LEFT], self.greedy_button,
@@ -297,8 +362,8 @@ class LearningDashboard:
                                         self.move_buttons[Action.DOWN]]),
                           self.keys_hint,
                           widgets.HBox([self.record_toggle, self.replay_button, self.demo_label])]),
-            widgets.VBox([self.environment_buttons,
-                          widgets.HBox([self.port_dropdown, self.refresh_ports_button, self.baud_dropdown]),
+            widgets.VBox([self.environment_buttons, self.surface_buttons,
+                          self.serial_row,
                           widgets.HBox([self.connect_button, self.disconnect_button]),
                           self.environment_status]),
             widgets.VBox([self.q_path_field, widgets.HBox([self.save_q_button, self.load_q_button])]),
@@ -308,10 +373,29 @@ class LearningDashboard:
         self.tabs = tabs
         controls = widgets.HBox([self.start_button, self.pause_button, self.step_button, self.reset_button,
                                  self.learning_toggle])
-        settings = widgets.VBox([widgets.HBox([self.speed_slider, self.episode_steps]), self.hint])
-        pictures = widgets.HBox([widgets.VBox([self.key_area.widget, self.reward_plot, self.gait_view]),
-                                 self.editor.widget])
-        self.widget = widgets.VBox([controls, settings, self.counter, self.status, tabs, pictures])
+        if compact:
+            # One short row of sliders; the robot beside the reward curve and the gait bars;
+            # the tabs and the live reward table folded away underneath.
+            sliders = widgets.HBox([self.speed_slider, self.epsilon_slider, self.alpha_slider,
+                                    self.gamma_slider])
+            pictures = widgets.HBox([self.key_area.widget,
+                                     widgets.VBox([self.reward_plot, self.gait_view, self.hint])])
+            self.more = widgets.Accordion(children=[tabs, self.editor.widget], selected_index=None)
+            self.more.set_title(0, "settings: policy, algorithm, human trainer, environment, files")
+            self.more.set_title(1, "the reward table the robot has observed")
+            self.more.add_class("cl-more")
+            parts = [controls, sliders, self.counter, self.status, pictures, self.more]
+        else:
+            self.more = None
+            settings = widgets.VBox([widgets.HBox([self.speed_slider, self.episode_steps]), self.hint])
+            pictures = widgets.HBox([widgets.VBox([self.key_area.widget, self.reward_plot, self.gait_view]),
+                                     self.editor.widget])
+            parts = [controls, settings, self.counter, self.status, tabs, pictures]
+        style = _font_style(self.font_scale)
+        self.widget = widgets.VBox(([widgets.HTML(style)] if style else []) + parts)
+        if style:
+            self.widget.add_class(_font_class(self.font_scale))
+        self.widget.add_class(f"cl-layout-{self.layout}")
         self._add_classes()
         self._update_enabled()
 
@@ -333,6 +417,7 @@ class LearningDashboard:
                  "cl-environment": self.environment_buttons, "cl-port": self.port_dropdown,
                  "cl-baud": self.baud_dropdown, "cl-connect": self.connect_button,
                  "cl-disconnect": self.disconnect_button, "cl-environment-status": self.environment_status,
+                 "cl-surface": self.surface_buttons, "cl-serial-settings": self.serial_row,
                  "cl-q-file": self.q_path_field, "cl-save-q": self.save_q_button,
                  "cl-load-q": self.load_q_button}
         named.update({f"cl-move-{action.name.lower()}": button
@@ -368,6 +453,8 @@ class LearningDashboard:
         self.record_toggle.observe(lambda c: self.record(c["new"]), "value")
         self.replay_button.on_click(lambda _: self._guard(self.replay_demonstration))
         self.environment_buttons.observe(self._on_environment_button, "value")
+        self.surface_buttons.observe(
+            lambda c: None if self._syncing else self._guard(self.set_surface, c["new"]), "value")
         self.refresh_ports_button.on_click(lambda _: self.refresh_ports())
         self.connect_button.on_click(
             lambda _: self._guard(self.use_environment, SERIAL, port=self.port_dropdown.value,
@@ -388,10 +475,11 @@ class LearningDashboard:
         self.alpha_slider.disabled = algorithm == "Model-based"
         self.lambda_slider.disabled = algorithm not in WITH_LAMBDA
         serial = self.environment_buttons.value == SERIAL
-        for widget in (self.port_dropdown, self.refresh_ports_button, self.baud_dropdown,
-                       self.connect_button):
-            widget.disabled = not serial
+        # port and baud rate only for the serial robot; Connect only when there is one to connect
+        self.serial_row.layout.display = None if serial else "none"
+        self.connect_button.layout.display = None if serial else "none"
         self.disconnect_button.disabled = not self.environments.connected
+        self.surface_buttons.disabled = self.environments.surface_body() is None
 
     def _repr_mimebundle_(self, **kwargs):
         bundle = self.widget._repr_mimebundle_(**kwargs)
@@ -413,16 +501,44 @@ class LearningDashboard:
             return None
 
     def _show_error(self, error: BaseException) -> None:
-        self.status.value = svg.error_html(f"{type(error).__name__}: {error}")
+        self._message = svg.error_html(f"{type(error).__name__}: {error}")
+        self._refresh_status()
 
     def _say(self, message: str) -> None:
-        self.status.value = svg.escape(message)
+        self._message = svg.escape(message)
+        self._refresh_status()
 
     def _on_runner_state(self, state: str) -> None:
+        self._refresh_status()
+
+    def state_text(self) -> str:
+        """What is happening now, in words (the status line's first part)."""
+        runner = getattr(self, "runner", None)
+        state = runner.state if runner is not None else "paused"
+        if state == "stopping":
+            return "stopping … (the last step is still running)"
+        if state == "stopped":
+            return "stopped (this dashboard is closed)"
+        if state == "pausing":
+            return "pausing … (the last step is still running)"
+        policy, steps = self.agent.policy, self.experiment.total_steps
+        where = self.environments.kind.lower()
+        if isinstance(policy, HumanTrainer) and not policy.queue:
+            return f"waiting for your move (step {steps})"
+        if not self.learning:
+            doing = ("evaluating greedily (learning off)" if isinstance(policy, Greedy)
+                     else f"acting {self.policy_dropdown.value}, learning off")
+        else:
+            doing = f"learning ({self.policy_dropdown.value}, {self.algorithm_dropdown.value})"
         if state == "running":
-            self._say(f"learning in the {self.environments.kind.lower()} …")
-        elif state == "paused" and self.runner.error is None:
-            self._say(f"paused after step {self.experiment.total_steps}")
+            return f"{doing} in the {where} …"
+        if steps == 0:
+            return f"ready: press Start, or Step for one step · {doing}"
+        return f"paused at step {steps} · {doing}"
+
+    def _refresh_status(self) -> None:
+        state = f"<b>{svg.escape(self.state_text())}</b>"
+        self.status.value = state + (f" — {self._message}" if self._message else "")
 
     # --- running ----------------------------------------------------------------------------
 
@@ -430,6 +546,8 @@ class LearningDashboard:
         """Learn in the background until Pause (the sliders act while it runs)."""
         if self._closed:
             raise RuntimeError("this dashboard was closed; make a new one")
+        self._message = ""
+        self._rate = (time.monotonic(), self.experiment.total_steps, None)
         self.runner.start()
 
     def pause(self) -> None:
@@ -443,7 +561,10 @@ class LearningDashboard:
 
     def step(self):
         """Pause, take exactly one step and redraw; returns the step's record (``None`` if none)."""
-        self.runner.pause()
+        if not self.runner.pause(timeout=1.0):
+            self._say("the last step is still running: try again in a moment")
+            return None
+        self._message = ""
         record = self._step_once()
         self.redraw()
         return record
@@ -494,6 +615,7 @@ class LearningDashboard:
     def _on_step(self, experiment, record) -> None:
         """Step observer (runs inside the step, under the lock): feed the views."""
         transition = record.transition
+        self._fresh = False
         if record.step == 1:
             self._poses.begin_episode()
         self._poses.advance(0.0 if transition.info.get("invalid_action") else transition.reward)
@@ -519,11 +641,10 @@ class LearningDashboard:
             self.experiment = self._new_experiment(self.environments.env, self.episode_steps.value)
             self.rewards.clear()
             self._last_transition = None
+            self._fresh = True
+            self._rate = (time.monotonic(), 0, None)
             self._poses.begin_episode()
-            world = self.editor.world
-            world.rewards[...] = 0.0
-            self.editor.observed[...] = False
-            self.editor.current = None
+            self.editor.clear_live()
         self._say("reset: everything learned is forgotten")
         self.redraw()
 
@@ -553,6 +674,7 @@ class LearningDashboard:
             self.agent.forget_next_action()  # the new policy chooses the next action itself
         self._sync(self.policy_dropdown, name)
         self._update_enabled()
+        self.redraw()
 
     def _set_epsilon(self, value: float) -> None:
         policy = self.policies["ε-greedy"]
@@ -611,6 +733,7 @@ class LearningDashboard:
         self._sync(self.learning_toggle, bool(on))
         self.learning_toggle.description = "Learning on" if on else "Learning off"
         self.learning_toggle.button_style = "" if on else "danger"
+        self.redraw()
 
     @property
     def learning(self) -> bool:
@@ -620,7 +743,7 @@ class LearningDashboard:
         """Greedy policy and learning off: what has the robot learned? (Then switch learning on again.)"""
         self.set_learning(False)
         self.set_policy("Greedy")
-        self._say("evaluating: greedy policy, learning off — press Start")
+        self._say("press Start to watch what was learned; switch learning on again afterwards")
 
     def _sync(self, widget, value) -> None:
         """Show a value in a widget without calling its callback again."""
@@ -706,9 +829,8 @@ class LearningDashboard:
                 self.experiment.set_env(env)
                 self._poses = PoseDrawer(env.rows, env.cols)
                 self._last_transition = None
-                self.editor.world.rewards[...] = 0.0  # a new body: its reward table starts empty
-                self.editor.observed[...] = False
-                self.editor.current = None
+                self._fresh = True
+                self.editor.clear_live()  # a new body: its reward table starts empty
         except Exception as error:
             self.environment_status.value = svg.error_html(error)
             self._sync(self.environment_buttons, self.environments.kind)
@@ -716,12 +838,30 @@ class LearningDashboard:
             self.redraw()
             raise
         self._sync(self.environment_buttons, self.environments.kind)
-        self.environment_status.value = svg.escape(f"now in the {self.environments.kind.lower()}: {env!r}")
+        self._sync(self.surface_buttons, self.environments.surface)
+        self.environment_status.value = svg.escape(self._where_text(baudrate))
         self._say(f"{self.environments.kind}: the Q-table is kept. Press Start "
                   f"(Evaluate greedily first to see what was learned).")
         self._update_enabled()
         self.redraw()
         return env
+
+    def _where_text(self, baudrate: int) -> str:
+        kind, place = self.environments.kind, self.environments.place
+        if kind == VIRTUAL:
+            return f"now in the virtual robot on {place}"
+        if kind == SERIAL:
+            return f"now in the serial robot on {place} at {baudrate} baud"
+        return f"now in the simulation: {self.env!r}"
+
+    def set_surface(self, surface: str) -> None:
+        """Put the simulated or the virtual robot on ``"tar"`` or ``"grass"`` (learning goes on)."""
+        with self.lock:
+            self.environments.set_surface(surface)
+        self._sync(self.surface_buttons, surface)
+        self._say(f"the {self.environments.kind.lower()} is on {surface} now: its best gait changes, "
+                  f"learning goes on")
+        self.redraw()
 
     @property
     def env(self):
@@ -746,40 +886,100 @@ class LearningDashboard:
     def redraw(self) -> None:
         """Draw every picture from the current state (the runner calls this ≤ 20 times a second)."""
         with self.lock:
-            env, transition = self.env, self._last_transition
-            poses = self._poses.poses(env, transition)
+            env, transition, fresh = self.env, self._last_transition, self._fresh
+            poses = self._poses.resting(env) if fresh else self._poses.poses(env, transition)
+            tick = self._poses.tick_length(env)
             world = self.environments.model_world()
             learned = greedy_cycle(self.Q, world, start=env.state) if world is not None else None
             best = self._best(world) if world is not None else None
+            measured = best is not None and _measured(best, env)
             rewards, steps = list(self.rewards), self.experiment.total_steps
             self.editor.model = world  # gaits on the live table are measured in the model
             editor_frame = self.editor.frame()
             counter = self._counter_text()
+            here = _next_cell(env, fresh)
+            possible = [bool(env.valid[here, a]) for a in Action]
         speed = self.runner.speed
         duration = 0.0 if speed is None or speed > 10 else min(0.6, 0.8 / speed)
-        note = "" if transition is None else (
-            f"last move {Action(transition.action).name}: reward {svg.number(transition.reward)}")
         if poses:
-            self.robot_view.value = svg.robot(poses, duration=duration, note=note)
-        self.reward_plot.value = svg.reward_plot(rewards, steps=steps)  # real step numbers
-        self.gait_view.value = svg.gait_bars(learned, best)
+            self.robot_view.value = svg.robot(poses, duration=duration, zoom=self.font_scale,
+                                              note=_move_note(transition, fresh, tick), **self._size)
+        self.reward_plot.value = svg.reward_plot(rewards, steps=steps, zoom=self.font_scale,
+                                                 width=self._size["width"])
+        self._draw_gaits(learned, best, measured)
         self.editor.picture.value = editor_frame
         self.counter.value = counter
+        for action, button in self.move_buttons.items():
+            button.disabled = not possible[action]
+            button.tooltip = "" if possible[action] else "not possible from here (a border or a wall)"
+        self._refresh_status()
         if self._recording or self.demonstration is not None:
             self._show_demonstration()
+
+    def _draw_gaits(self, learned, best, measured: bool) -> None:
+        """The gait bars and the stuck hint, only where they mean something."""
+        show = self.learning and best is not None
+        if show and not measured:
+            self.gait_view.value = ('<span class="cl-not-measured" style="color:#616161">'
+                                    'best: not measured yet (the robot has not tried every move of a '
+                                    'gait)</span>')
+        elif show:
+            self.gait_view.value = svg.gait_bars(learned, best, zoom=self.font_scale,
+                                                 width=self._size["width"])
+        self.gait_view.layout.visibility = "visible" if show else "hidden"
+        self.hint.layout.visibility = "visible" if show and measured else "hidden"
 
     def _counter_text(self) -> str:
         experiment = self.experiment
         now = time.monotonic()
         then, steps_then, rate = self._rate
-        if now - then >= 1.0:
-            rate = (experiment.total_steps - steps_then) / (now - then)
+        running = self.runner.state == "running"
+        if running and now - then >= 1.0:
+            rate = max(0.0, (experiment.total_steps - steps_then) / (now - then))
             self._rate = (now, experiment.total_steps, rate)
         policy = self.agent.policy
+        speed = f" · {rate:.0f} steps/s" if running and rate is not None else ""
         epsilon = f" · ε now {policy.epsilon:.3f}" if isinstance(policy, EpsilonGreedy) else ""
         waiting = (f" · {policy.waiting} moves queued" if isinstance(policy, HumanTrainer) else "")
         return (f"<b>step {experiment.total_steps}</b> · episode {experiment.episode + 1}, "
-                f"step {experiment.step_in_episode} · {rate:.0f} steps/s{epsilon}{waiting}")
+                f"step {experiment.step_in_episode}{speed}{epsilon}{waiting}")
+
+
+def _next_cell(env, fresh: bool) -> int:
+    """The cell the next move starts from: the start cell before an episode's first step
+    (a robot: where it is, it cannot be moved there), else where the robot is."""
+    if fresh and not hasattr(env, "observed_gridworld"):
+        return env.state_index(env.start)
+    return int(env.state)
+
+
+def _move_note(transition, fresh: bool, tick: float) -> str:
+    """The line under the distance: the last move's reward in encoder ticks and in cm."""
+    if fresh or transition is None:
+        return "at the start: no move yet"
+    name = Action(transition.action).name
+    if transition.info.get("invalid_action"):
+        return f"last move {name}: not possible from there"
+    reward = float(transition.reward)
+    return (f"last move {name}: {svg.number(reward)} encoder ticks "
+            f"= {reward * tick:+.1f} cm (1 tick = {tick:g} cm)")
+
+
+def _measured(gait, env) -> bool:
+    """Whether a robot has tried every move of ``gait`` (a simulation knows all its moves)."""
+    counts = getattr(env, "move_counts", None)
+    if counts is None:
+        return True
+    counts = np.asarray(counts).reshape(env.rows * env.cols, len(Action))
+    cells = [parse_cell(label, env.rows, env.cols) for label in gait.cells]
+    if not cells:
+        return False
+    for (r1, c1), (r2, c2) in zip(cells, cells[1:] + cells[:1]):
+        move = {(-1, 0): Action.UP, (1, 0): Action.DOWN, (0, -1): Action.LEFT,
+                (0, 1): Action.RIGHT}.get((r2 - r1, c2 - c1))
+        if move is None or counts[r1 * env.cols + c1, move] == 0:
+            return False
+    return True
 
 
 def _check_arguments(env, Q, *, policy, algorithm, initial, steps, speed, seed, values) -> None:
@@ -800,6 +1000,24 @@ def _check_arguments(env, Q, *, policy, algorithm, initial, steps, speed, seed, 
         check_number("speed", speed, 0, 1000)
     if seed is not None:
         check_int("seed", seed, 0)
+
+
+def _font_class(scale: float) -> str:
+    return f"cl-font-{round(scale * 100)}"
+
+
+def _font_style(scale: float) -> str:
+    """A style sheet that scales the widgets' text (ipywidgets' own size variables) inside the
+    dashboard by ``scale``; ``""`` at 1. The drawings are scaled with their ``zoom``."""
+    if scale == 1.0:
+        return ""
+    sizes = {"--jp-widgets-font-size": 13, "--jp-widgets-inline-height": 28,
+             "--jp-widgets-inline-width": 300, "--jp-widgets-inline-width-short": 148,
+             "--jp-widgets-inline-label-width": 80, "--jp-widgets-inline-margin": 4,
+             "--jp-ui-font-size1": 13, "--jp-content-font-size1": 14}
+    rules = ";".join(f"{name}:{size * scale:.0f}px" for name, size in sizes.items())
+    return (f"<style>.{_font_class(scale)}{{{rules};font-size:{13 * scale:.0f}px}}"
+            f".{_font_class(scale)} .widget-html-content{{font-size:{13 * scale:.0f}px}}</style>")
 
 
 def _nearest_speed(speed: float | None) -> int:

@@ -32,6 +32,10 @@ from crawlerlib.worlds.actions import N_ACTIONS, Action
 from crawlerlib.worlds.gridworld import GridWorld, as_gridworld
 from crawlerlib.worlds.labels import cell_label, parse_cell
 
+#: What the best gait of a student's own model is: the gait value iteration plans on it.
+PLANNED = "the gait your model plans"
+#: Legend lines the drawing keeps free for the gaits (two each), so it never changes size.
+LEGEND_LINES = 4
 #: The editor shows the four rewards in the Teachingbox order.
 EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
 VIEWS = (("Rewards", "rewards"), ("Q-values", "q"))
@@ -79,6 +83,10 @@ class RewardEditor:
         cell: cell size in pixels (default: fits the grid in about 560 px).
         editing: show the editing panel (cell drop-down, fields, size, files) and pick cells by click; the
             dashboard's live table leaves it out.
+        simple: only what modelling the rewards needs (lesson 01): no Q-values tab, learned
+            gait, walls, terminal flag or resize; the best gait is shown as what it is,
+            "the gait your model plans".
+        zoom: show the drawing that many times larger, text and all (a projector: 1.5).
 
     Attributes:
         world: the GridWorld being edited (a new object after :meth:`resize` or :meth:`load`).
@@ -99,12 +107,15 @@ class RewardEditor:
     """
 
     def __init__(self, world=None, *, Q=None, live: bool = False, cell: float | None = None,
-                 editing: bool = True) -> None:
+                 editing: bool = True, simple: bool = False, zoom: float = 1.0) -> None:
         self.world = _as_gridworld(world)
         if Q is not None:
             check_q_table(Q, self.world)
         if cell is not None:
             check_number("cell", cell, 0, low_open=True)
+        self.zoom = check_number("zoom", zoom, 0.5, 3.0)
+        self.simple = bool(simple)
+        self.best_name = PLANNED if self.simple else "best"
         self.Q = Q
         self.cell = cell
         self.live = bool(live)
@@ -129,7 +140,8 @@ class RewardEditor:
                                                   style={"button_width": "90px"})
         self.learned_box = widgets.Checkbox(value=True, description="learned gait", indent=False,
                                             layout=widgets.Layout(width="auto", margin="0 0 0 12px"))
-        self.best_box = widgets.Checkbox(value=False, description="best gait", indent=False,
+        self.best_box = widgets.Checkbox(value=False, description=PLANNED if self.simple else "best gait",
+                                         indent=False,
                                          layout=widgets.Layout(width="auto", margin="0 0 0 12px"))
         self.cell_dropdown = widgets.Dropdown(description="cell", layout=widgets.Layout(width="150px"))
         self.reward_fields = {a: widgets.FloatText(description=a.name.capitalize(),
@@ -155,7 +167,8 @@ class RewardEditor:
                                           layout=widgets.Layout(width="80px"))
         self.status = widgets.HTML()
         self.clicks = CellClicks(self.picture, lambda: (self.world.rows, self.world.cols, self.cell),
-                                 lambda label: self._guard(self.select, label)) if editing else None
+                                 lambda label: self._guard(self.select, label),
+                                 zoom=self.zoom) if editing else None
 
         self.view_buttons.observe(lambda change: self.redraw(), "value")
         self.learned_box.observe(lambda change: self.redraw(), "value")
@@ -189,6 +202,10 @@ class RewardEditor:
             widgets.HBox([self.view_buttons, self.learned_box, self.best_box]),
             widgets.HBox([self.picture, side] if editing else [self.picture]),
         ] + ([self.status] if editing else []))
+        if self.simple:  # controls that mean nothing while modelling rewards
+            for widget in (self.view_buttons, self.learned_box, self.terminal_box, size_panel,
+                           *self.wall_boxes.values()):
+                widget.layout.display = "none"
         self._add_classes()
         self._rebuild_for_size()
 
@@ -388,6 +405,15 @@ class RewardEditor:
         self.live = True
         experiment.add_step_observer(lambda _, step: self.record(step.transition))
 
+    def clear_live(self) -> None:
+        """Live mode: start an empty table — every reward 0, none observed, no current cell
+        (the dashboard calls it on Reset and when it switches to another body)."""
+        with self._lock:
+            self.world.rewards[...] = 0.0
+            self.observed[...] = False
+            self.current = None
+        self.redraw()
+
     def clear_observed(self) -> None:
         """Live mode: forget which rewards were observed (they turn pale again)."""
         self.observed[...] = False
@@ -403,7 +429,7 @@ class RewardEditor:
             start = self.current if self.current is not None else self.world.start
             shown["learned"] = greedy_cycle(self.Q, world, start=start)
         if self.best_box.value:
-            shown["best"] = self._best(world)
+            shown[self.best_name] = self._best(world)
         return shown
 
     def frame(self) -> str:
@@ -411,12 +437,12 @@ class RewardEditor:
         with self._lock:
             gaits = self.gaits()
             selected = self.selected if self.editing else None
-            if self.view_buttons.value == "q" and self.Q is not None:
-                return svg.q_values(self.Q, self.world, selected=selected, current=self.current,
-                                    gaits=gaits, cell=self.cell)
+            options = dict(selected=selected, current=self.current, gaits=gaits, cell=self.cell,
+                           zoom=self.zoom, legend_lines=LEGEND_LINES, explain=self.editing)
+            if self.view_buttons.value == "q" and self.Q is not None and not self.simple:
+                return svg.q_values(self.Q, self.world, **options)
             observed = self.observed if self.live else None
-            return svg.reward_table(self.world, selected=selected, current=self.current,
-                                    observed=observed, gaits=gaits, cell=self.cell)
+            return svg.reward_table(self.world, observed=observed, **options)
 
     def redraw(self) -> None:
         """Draw the picture again (the widgets call this after every change)."""

@@ -22,6 +22,8 @@ from crawlerlib.worlds.crawler_physics import SURFACES, joint_angles, joint_path
 SIMULATION, VIRTUAL, SERIAL = "Simulation", "Virtual robot", "Serial robot"
 KINDS = (SIMULATION, VIRTUAL, SERIAL)
 BAUDRATES = (9600, 19200, 38400, 57600, 115200)
+#: The grounds the Surface control offers (the simulator's and the virtual robot's).
+GROUNDS = ("tar", "grass")
 
 
 def serial_ports() -> list[str]:
@@ -90,15 +92,70 @@ class Environments:
         self.kind = SIMULATION
         self.env = simulation
         self.virtual = None  # the VirtualRobot while one runs
+        self.surface = getattr(simulation, "surface", "tar")
+        if self.surface not in GROUNDS:
+            self.surface = "tar"
+
+    def set_simulation(self, simulation) -> None:
+        """Use another simulation (e.g. a simulator fitted to the robot) from now on."""
+        in_simulation = self.env is self.simulation
+        self.simulation = simulation
+        if in_simulation:
+            self.env = simulation
+        if self.has_surface(simulation):
+            simulation.set_surface(self.surface)
+
+    @staticmethod
+    def has_surface(env) -> bool:
+        """Whether ``env``'s ground can be switched between tar and grass."""
+        return callable(getattr(env, "set_surface", None))
+
+    def surface_body(self):
+        """The body whose ground the Surface control changes now (``None``: a real robot, or
+        an environment without a surface, such as a grid world or the recorded table)."""
+        if self.kind == SIMULATION:
+            body = self.simulation
+        elif self.kind == VIRTUAL and self.virtual is not None:
+            body = self.virtual.world
+        else:
+            return None
+        return body if self.has_surface(body) else None
+
+    def set_surface(self, surface: str) -> None:
+        """Put the simulated or the virtual robot on ``"tar"`` or ``"grass"`` (the paper's change
+        of ground: the best gait changes, and learning goes on to find the new one)."""
+        if surface not in GROUNDS:
+            raise ValueError(f"surface must be one of {', '.join(GROUNDS)}, got {surface!r}")
+        body = self.surface_body()
+        if body is None:
+            raise ValueError(f"the {self.kind.lower()} has no surface to switch"
+                             + (": move the real robot to another ground instead"
+                                if self.kind == SERIAL else ""))
+        body.set_surface(surface)
+        self.surface = surface
+
+    @property
+    def place(self) -> str:
+        """Where the robot is reached: the virtual robot's port, the serial port, or ``""``."""
+        if self.kind == VIRTUAL and self.virtual is not None:
+            return str(self.virtual.url)
+        if self.kind == SERIAL:
+            link = getattr(self.env, "link", None)
+            return str(getattr(link, "port", "") or "")
+        return ""
 
     def use(self, kind: str, *, port: str | None = None, baudrate: int = 19200):
         """Switch to ``kind`` and return its environment (a robot is connected on the way)."""
         if kind == SIMULATION:
             self.disconnect()
+            if self.has_surface(self.simulation):  # one Surface setting for every body
+                self.simulation.set_surface(self.surface)
         elif kind == VIRTUAL:
             self.disconnect()
             self.virtual, self.env = start_virtual_robot(**self.virtual_options)
             self.kind = VIRTUAL
+            if self.has_surface(self.virtual.world):
+                self.virtual.world.set_surface(self.surface)
         elif kind == SERIAL:
             if not port:
                 raise ValueError("choose the robot's serial port first (e.g. /dev/ttyUSB0 or COM3)")
@@ -164,6 +221,24 @@ class PoseDrawer:
         tick = self.stand_in.geometry.tick_length if self.stand_in is not None else 0.1
         self._moved = float(reward) * tick
         self.body_x += self._moved
+
+    def tick_length(self, env) -> float:
+        """Centimetres per encoder tick of the body drawn for ``env``."""
+        if isinstance(env, CrawlerSim):
+            return float(env.geometry.tick_length)
+        return float(self.stand_in.geometry.tick_length) if self.stand_in is not None else 0.1
+
+    def resting(self, env) -> list:
+        """The pose before the first step of an episode: in the start cell (a robot: where it is),
+        the body at 0 cm; ``[]`` if it cannot be drawn."""
+        robot = hasattr(env, "observed_gridworld")
+        cell = env.state if robot else env.state_index(env.start)
+        if isinstance(env, CrawlerSim):
+            return [env.pose(cell, body_x=0.0)]
+        sim = self.stand_in
+        if sim is None or (env.rows, env.cols) != (sim.rows, sim.cols):
+            return []
+        return [sim.pose(cell, body_x=0.0)]
 
     def poses(self, env, transition=None) -> list:
         """The poses of the last move (one pose when nothing moved); ``[]`` if it cannot be drawn."""

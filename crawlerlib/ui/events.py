@@ -122,10 +122,13 @@ class CellClicks:
         geometry: called with no arguments, returns ``(rows, cols, cell)`` of the drawing
             now (the same ``cell`` the drawing was made with, ``None`` for the default).
         on_cell: called with the label (``"B3"``) of the cell clicked.
+        zoom: the drawing's zoom.
     """
 
-    def __init__(self, picture, geometry: Callable[[], tuple], on_cell: Callable[[str], None]) -> None:
+    def __init__(self, picture, geometry: Callable[[], tuple], on_cell: Callable[[str], None], *,
+                 zoom: float = 1.0) -> None:
         self.geometry = geometry
+        self.zoom = zoom
         self.on_cell = on_cell
         self.events = _event_widget(picture, ["click"], prevent_default=False)
         if self.events is not None:
@@ -139,7 +142,7 @@ class CellClicks:
         if x is None or y is None:
             return None
         rows, cols, cell = self.geometry()
-        label = svg.cell_at(float(x), float(y), rows, cols, cell=cell)
+        label = svg.cell_at(float(x), float(y), rows, cols, cell=cell, zoom=self.zoom)
         if label is not None:
             self.on_cell(label)
         return label

@@ -35,17 +35,20 @@ GAIT_COLORS = ("#1565c0", "#2e7d32", "#ef6c00", "#6a1b9a")
 # --- small reusable helpers ------------------------------------------------------------------
 
 def document(width: float, height: float, body: str | Sequence[str], title: str = "",
-             block: bool = False) -> str:
+             block: bool = False, zoom: float = 1.0) -> str:
     """Wrap SVG shapes in an ``<svg>`` element of the given size (pixels).
 
     ``block``: displayed as a block, so the drawing starts exactly at its widget's top
     left corner (clicks on a grid are mapped to cells from there, :func:`cell_at`).
+    ``zoom``: shown that many times larger, text and all (e.g. 1.5 for a projector); the
+    drawing's own coordinates (``viewBox``) stay the same.
     """
     shapes = body if isinstance(body, str) else "".join(body)
     heading = f"<title>{escape(title)}</title>" if title else ""
     style = FONT + (";display:block" if block else "")
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
-            f'viewBox="0 0 {width:.0f} {height:.0f}" style="{style}">{heading}{shapes}</svg>')
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width * zoom:.0f}" '
+            f'height="{height * zoom:.0f}" viewBox="0 0 {width:.0f} {height:.0f}" '
+            f'style="{style}">{heading}{shapes}</svg>')
 
 
 def escape(text: object) -> str:
@@ -180,14 +183,16 @@ class _Grid:
         return ((x + c / 2, y + f + 1), (x + c / 2, y + c - 3), (x + inset, mid), (x + c - inset, mid))
 
 
-def cell_at(x: float, y: float, rows: int, cols: int, *, cell: float | None = None) -> str | None:
+def cell_at(x: float, y: float, rows: int, cols: int, *, cell: float | None = None,
+            zoom: float = 1.0) -> str | None:
     """The label of the cell at pixel ``(x, y)`` of a grid drawing (``None``: not on a cell).
 
-    ``rows``, ``cols`` and ``cell`` are those the drawing was made with
+    ``rows``, ``cols``, ``cell`` and ``zoom`` are those the drawing was made with
     (:func:`reward_table`, :func:`q_values`, :func:`state_values`); ``(x, y)`` is measured
     from the drawing's top left corner, as ipyevents' ``relativeX`` / ``relativeY``.
     """
     grid = _Grid(rows, cols, cell)
+    x, y = x / zoom, y / zoom
     col = math.floor((x - grid.left) / grid.cell)
     row = math.floor((y - grid.top) / grid.cell)
     if 0 <= row < rows and 0 <= col < cols:
@@ -231,13 +236,21 @@ def _cell_fill(grid: _Grid, row: int, col: int, classes: str) -> str:
             f'height="{grid.cell:.1f}" fill="{paint}"/>')
 
 
+_MOVE_NAMES = tuple(Action(a).name for a in range(N_ACTIONS))
+
+
 def _side_texts(grid: _Grid, row: int, col: int, values, possible, paints,
-                font: float | None = None, inset: float | None = None) -> str:
+                font: float | None = None, inset: float | None = None, what: str = "") -> str:
+    """The four numbers at a cell's sides; with ``what``, each has a tooltip such as
+    "B3 DOWN: reward 20" (which cell and move a number belongs to)."""
     parts = []
+    label = f"{column_letters(col)}{row}"
     for a, (tx, ty) in enumerate(grid.side_positions(row, col, font, inset)):
         if possible[a]:
+            text = number(values[a])
+            tip = f"<title>{label} {_MOVE_NAMES[a]}: {what} {text}</title>" if what else ""
             parts.append(f'<text x="{tx:.0f}" y="{ty:.0f}" class="{_SIDE_CLASS[a]} {paints[a]}">'
-                         f'{number(values[a])}</text>')
+                         f'{text}{tip}</text>')
     return "".join(parts)
 
 
@@ -273,8 +286,29 @@ def _selection(grid: _Grid, selected) -> str:
             f'stroke="{SELECTED_STROKE}" stroke-width="3"/>')
 
 
-def _gaits(grid: _Grid, gaits, rows: int, cols: int) -> tuple[str, str]:
-    """Closed arrowed paths through the cells of each gait, and their legend lines."""
+#: How far a gait's line runs beside the line between cell centres (in cells), to the right of
+#: its direction: clear of the numbers at the middle of the cells' sides and of the greedy
+#: badge, and a move and its way back run side by side. Each gait has its own distance.
+GAIT_OFFSETS = (0.24, 0.36, 0.3, 0.18)
+#: Legend text: pixels per character (11.5 px system-ui, generous) and line height.
+_LEGEND_CHAR, _LEGEND_LINE = 6.4, 16.0
+
+
+def _wrap(text: str, chars: int) -> list[str]:
+    """``text`` in lines of at most ``chars`` characters, broken after a gait's arrows or spaces."""
+    words = text.replace(" → ", " →\x00").replace("  (", "\x00(").split("\x00")
+    lines, line = [], ""
+    for word in words:
+        if line and len(line) + 1 + len(word) > chars:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}" if line else word
+    return lines + [line] if line else lines
+
+
+def _gaits(grid: _Grid, gaits, rows: int, cols: int) -> tuple[str, list]:
+    """Closed arrowed paths through the cells of each gait, and their legend entries."""
     shapes, legend = [], []
     for i, (name, gait) in enumerate(gaits):
         paint = GAIT_COLORS[i % len(GAIT_COLORS)]
@@ -283,7 +317,7 @@ def _gaits(grid: _Grid, gaits, rows: int, cols: int) -> tuple[str, str]:
                       f'markerWidth="3.5" markerHeight="3.5" orient="auto-start-reverse">'
                       f'<path d="M0,0 L10,5 L0,10 z" fill="{paint}"/></marker></defs>')
         cells = [parse_cell(c, rows, cols) for c in gait.cells]
-        shift = (i - (len(gaits) - 1) / 2) * grid.cell * 0.12
+        shift = GAIT_OFFSETS[i % len(GAIT_OFFSETS)] * grid.cell
         for j, (r, c) in enumerate(cells if len(cells) > 1 else []):
             r2, c2 = cells[(j + 1) % len(cells)]
             x1, y1 = grid.center(r, c)
@@ -291,23 +325,42 @@ def _gaits(grid: _Grid, gaits, rows: int, cols: int) -> tuple[str, str]:
             dx, dy = x2 - x1, y2 - y1
             length = math.hypot(dx, dy) or 1.0
             trim = grid.cell * 0.18 / length
-            nx, ny = -dy / length * shift, dx / length * shift  # parallel offset for overlapping gaits
+            nx, ny = -dy / length * shift, dx / length * shift
             shapes.append(
                 f'<line class="gait" data-gait="{escape(name)}" x1="{x1 + dx * trim + nx:.1f}" '
                 f'y1="{y1 + dy * trim + ny:.1f}" x2="{x2 - dx * trim + nx:.1f}" '
                 f'y2="{y2 - dy * trim + ny:.1f}" stroke="{paint}" stroke-width="3" opacity="0.8" '
                 f'marker-end="url(#{marker})"/>')
         path = " → ".join(gait.cells + gait.cells[:1]) if gait.cells else "(no cycle)"
-        legend.append((paint, f"{name}: {path}  ({gait.reward_per_step:.2f} per step)"))
-    if legend:
-        grid.width = max(grid.width, grid.left + 20 + 6.4 * max(len(text) for _, text in legend))
-    y0 = grid.top + grid.rows * grid.cell + 18
-    lines = "".join(
-        f'<rect x="{grid.left:.1f}" y="{y0 + 16 * k - 9:.1f}" width="10" height="10" fill="{paint}"/>'
-        + _text(grid.left + 14, y0 + 16 * k, escape(text), 11.5, "#212121", "start",
-                f' class="legend" data-gait="{escape(name)}"')
-        for k, ((paint, text), (name, _)) in enumerate(zip(legend, gaits)))
-    return "".join(shapes), lines
+        legend.append((name, paint, f"{name}: {path}  ({gait.reward_per_step:.2f} per step)"))
+    return "".join(shapes), legend
+
+
+def _legend(grid: _Grid, legend: list, reserve: int, explain: str) -> tuple[str, float]:
+    """The legend under the grid, wrapped to the grid's width; returns it and its height.
+
+    ``reserve``: lines kept free even when there is less to say, so the drawing keeps its
+    size when a gait is switched on or grows (nothing next to it or under it jumps).
+    """
+    chars = max(20, int((grid.width - grid.left - 20) / _LEGEND_CHAR))
+    y = grid.top + grid.rows * grid.cell + 18
+    parts = []
+    if explain:
+        for line in _wrap(explain, chars + 2):
+            parts.append(_text(grid.left, y, escape(line), 11, "#616161", "start", ' class="key"'))
+            y += _LEGEND_LINE
+    used = 0
+    for name, paint, text in legend:
+        lines = _wrap(text, chars)
+        parts.append(f'<rect x="{grid.left:.1f}" y="{y - 9:.1f}" width="10" height="10" fill="{paint}"/>')
+        for line in lines:
+            parts.append(_text(grid.left + 14, y, escape(line), 11.5, "#212121", "start",
+                               f' class="legend" data-gait="{escape(name)}"'))
+            y += _LEGEND_LINE
+        used += len(lines)
+    key_lines = len(_wrap(explain, chars + 2)) if explain else 0
+    height = _LEGEND_LINE * (key_lines + max(used, reserve))
+    return "".join(parts), height
 
 
 def _normalise_gaits(gaits) -> list:
@@ -318,14 +371,18 @@ def _normalise_gaits(gaits) -> list:
     return list(gaits)
 
 
-def _finish(grid: _Grid, fills: list[str], cells: list[str], world, gaits, selected, title: str) -> str:
+def _finish(grid: _Grid, fills: list[str], cells: list[str], world, gaits, selected, title: str,
+            zoom: float = 1.0, legend_lines: int | None = None, explain: str = "") -> str:
     """The whole document, bottom to top: the cells' fills, the grid lines, walls and gaits,
     then the cells' numbers and arrows (so no line hides a number), the selection, the legend."""
     walls = _walls(grid, world.walls) if world is not None else ""
-    shapes, legend = _gaits(grid, gaits, grid.rows, grid.cols)
+    shapes, entries = _gaits(grid, gaits, grid.rows, grid.cols)
+    reserve = len(entries) if legend_lines is None else legend_lines
+    legend, legend_height = _legend(grid, entries, reserve, explain)
     parts = [_STYLE, grid.axes(), *fills, grid.lines(), walls, shapes, *cells,
              _selection(grid, selected), legend]
-    return document(grid.width, grid.height, parts, title, block=True)
+    height = grid.top + grid.rows * grid.cell + 6 + legend_height
+    return document(grid.width, height, parts, title, block=True, zoom=zoom)
 
 
 def _background(grid: _Grid) -> str:
@@ -333,8 +390,15 @@ def _background(grid: _Grid) -> str:
             f'height="{grid.cell * grid.rows:.1f}" fill="#ffffff"/>')
 
 
+#: The key under a grid: which number is which move.
+_SIDES = "(top ↑ UP, bottom ↓ DOWN, left ← LEFT, right → RIGHT)"
+REWARD_KEY = f"each number: the reward of a move from its cell {_SIDES}"
+Q_KEY = f"each number: the Q-value of a move from its cell {_SIDES}"
+
+
 def reward_table(world, *, selected=None, current=None, observed: np.ndarray | None = None,
-                 gaits=None, cell: float | None = None) -> str:
+                 gaits=None, cell: float | None = None, zoom: float = 1.0,
+                 legend_lines: int | None = None, explain: bool = False) -> str:
     """The grid-world editor's picture (the paper's Fig. 5): every cell's four rewards.
 
     Args:
@@ -346,6 +410,11 @@ def reward_table(world, *, selected=None, current=None, observed: np.ndarray | N
         gaits: ``{"learned": gait, "best": gait}`` or a list of ``(name, Gait)``, drawn
             as arrowed cycles with their reward per step in a legend.
         cell: cell size in pixels (default: fits the grid in about 560 px).
+        zoom: show it that many times larger, text and all (a projector: 1.5).
+        legend_lines: legend lines to keep free (default: one per gait); an editor keeps
+            room for its gaits, so switching one on does not move what is next to it.
+        explain: a key under the grid saying which number is which move, and a tooltip
+            on every number ("B3 DOWN: reward 20").
 
     Returns:
         An SVG string. Each cell is a group ``<g data-cell="A3" …>`` (with
@@ -373,10 +442,11 @@ def reward_table(world, *, selected=None, current=None, observed: np.ndarray | N
             classes = flags.get((row, col), "")
             cells.append(_open_cell(row, col, classes)
                          + _side_texts(grid, row, col, numbers[row][col], possible[row][col],
-                                       paints[row][col])
+                                       paints[row][col], what="reward" if explain else "")
                          + _marks(grid, row, col, classes) + "</g>")
     cells.append("</g>")
-    return _finish(grid, fills, cells, world, gaits, selected, "reward table")
+    return _finish(grid, fills, cells, world, gaits, selected, "reward table", zoom, legend_lines,
+                   REWARD_KEY if explain else "")
 
 
 def _values_of(Q) -> np.ndarray:
@@ -392,7 +462,8 @@ def _valid_of(Q, world, shape) -> np.ndarray:
 
 
 def q_values(Q, world=None, *, rows: int | None = None, cols: int | None = None, selected=None,
-             current=None, gaits=None, cell: float | None = None) -> str:
+             current=None, gaits=None, cell: float | None = None, zoom: float = 1.0,
+             legend_lines: int | None = None, explain: bool = False) -> str:
     """The Q-values view (the paper's Fig. 4): four values per cell and the greedy arrow.
 
     Each cell is split into four triangles coloured by their value (green
@@ -403,7 +474,7 @@ def q_values(Q, world=None, *, rows: int | None = None, cols: int | None = None,
         Q: a QTable or an array ``(S, 4)``.
         world: the GridWorld it belongs to (possible moves, walls, terminal and start cells);
             without one, ``rows``/``cols`` (or the QTable's) give the shape.
-        selected, current, gaits, cell: as in :func:`reward_table`.
+        selected, current, gaits, cell, zoom, legend_lines, explain: as in :func:`reward_table`.
 
     Returns:
         An SVG string; cells and numbers are marked as in :func:`reward_table` (numbers
@@ -448,13 +519,14 @@ def q_values(Q, world=None, *, rows: int | None = None, cols: int | None = None,
             cell_parts = [_open_cell(row, col, classes),
                           # at the very sides: the middle belongs to the greedy arrow
                           _side_texts(grid, row, col, numbers[row][col], possible[row][col], paints,
-                                      font, inset=2.5)]
+                                      font, inset=2.5, what="Q" if explain else "")]
             if single[row][col] and not terminal[row][col]:
                 cell_parts.append(_greedy_badge(cx, cy, c, arrow[row][col]))
             cell_parts.append(_marks(grid, row, col, classes) + "</g>")
             cells.append("".join(cell_parts))
     cells.append("</g>")
-    return _finish(grid, fills, cells, world, gaits, selected, "Q-values")
+    return _finish(grid, fills, cells, world, gaits, selected, "Q-values", zoom, legend_lines,
+                   Q_KEY if explain else "")
 
 
 def _q_font(grid: _Grid) -> float:
@@ -483,7 +555,7 @@ def best_actions(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 
 def state_values(V, world, *, Q=None, selected=None, current=None, gaits=None,
-                 cell: float | None = None) -> str:
+                 cell: float | None = None, zoom: float = 1.0) -> str:
     """A value heat map: each cell coloured by V(s) with its number, and the greedy arrows.
 
     Args:
@@ -491,7 +563,7 @@ def state_values(V, world, *, Q=None, selected=None, current=None, gaits=None,
         world: the GridWorld (shape, walls, terminal and start cells).
         Q: action values ``(S, 4)`` (a QTable or array); if given, arrows point to the
             best actions (all of them when several tie).
-        selected, current, gaits, cell: as in :func:`reward_table`.
+        selected, current, gaits, cell, zoom: as in :func:`reward_table`.
 
     Returns:
         An SVG string; cells as in :func:`reward_table`, the value ``<text class="value">``,
@@ -535,14 +607,14 @@ def state_values(V, world, *, Q=None, selected=None, current=None, gaits=None,
                                         extra=f' class="greedy" data-action="{Action(a).name}"' + _HALO))
             cell_parts.append(_marks(grid, row, col, classes) + "</g>")
             cells.append("".join(cell_parts))
-    return _finish(grid, backgrounds, cells, world, gaits, selected, "state values")
+    return _finish(grid, backgrounds, cells, world, gaits, selected, "state values", zoom)
 
 
 # --- charts ----------------------------------------------------------------------------------
 
 def line_chart(lines: Sequence[tuple[Sequence[float], str, str]], *, width: float = 380,
                height: float = 130, title: str = "", log: bool = False, x0: int = 0,
-               zero_line: bool = True) -> str:
+               zero_line: bool = True, zoom: float = 1.0) -> str:
     """A small line chart: ``lines`` is a list of ``(values, colour, label)``.
 
     Args:
@@ -552,6 +624,7 @@ def line_chart(lines: Sequence[tuple[Sequence[float], str, str]], *, width: floa
         log: logarithmic y axis (non-positive values are left out).
         x0: index of the first value, for the x-axis labels.
         zero_line: draw y = 0 (linear axis only).
+        zoom: show it that many times larger, text and all.
     """
     left, right, top, bottom = 44.0, 8.0, 20.0, 18.0
     plot_w, plot_h = width - left - right, height - top - bottom
@@ -583,7 +656,7 @@ def line_chart(lines: Sequence[tuple[Sequence[float], str, str]], *, width: floa
         if points:
             parts.append(f'<polyline class="series" data-label="{escape(label)}" points="{points}" '
                          f'fill="none" stroke="{paint}" stroke-width="1.6"/>')
-    tick = (lambda v: number(10 ** v)) if log else number
+    tick = (lambda v: f"{10 ** v:.2g}") if log else number  # a log axis never reaches 0
     parts.append(_text(left - 4, top + 8, tick(high), 10, "#616161", "end"))
     parts.append(_text(left - 4, top + plot_h, tick(low), 10, "#616161", "end"))
     parts.append(_text(left, height - 4, str(x0 + 1 if n else 0), 10, "#616161", "start"))
@@ -592,7 +665,7 @@ def line_chart(lines: Sequence[tuple[Sequence[float], str, str]], *, width: floa
     legend = "  ".join(f'<tspan fill="{paint}">■ {escape(label)}</tspan>'
                        for _, paint, label in series if label)
     parts.append(_text(left + plot_w / 2, height - 4, legend, 10.5, "#212121"))
-    return document(width, height, parts, title or "chart")
+    return document(width, height, parts, title or "chart", zoom=zoom)
 
 
 def running_average(values: Sequence[float], window: int) -> np.ndarray:
@@ -607,7 +680,8 @@ def running_average(values: Sequence[float], window: int) -> np.ndarray:
 
 
 def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,
-                width: float = 380, height: float = 130, steps: int | None = None) -> str:
+                width: float = 380, height: float = 130, steps: int | None = None,
+                zoom: float = 1.0) -> str:
     """Reward per step with its running average (the paper's Fig. 5 curve), last ``last`` steps.
 
     Args:
@@ -617,6 +691,7 @@ def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,
         width, height: size in pixels.
         steps: the real step number of the last reward (default ``len(rewards)``): the title
             and the x axis show real step numbers even when ``rewards`` holds only the latest.
+        zoom: show it that many times larger, text and all.
     """
     rewards = np.asarray(rewards, dtype=float)
     steps = len(rewards) if steps is None else int(steps)
@@ -627,20 +702,23 @@ def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,
     mean = f"{average[-1]:.2f}" if len(average) else "–"
     return line_chart([(rewards[start:], "#b0bec5", "reward"),
                        (average[start:], "#1565c0", f"average of {window}")],
-                      width=width, height=height, x0=steps - (len(rewards) - start),
+                      width=width, height=height, x0=steps - (len(rewards) - start), zoom=zoom,
                       title=f"reward per step · step {steps} · average {mean}")
 
 
-def gait_bars(learned, best, *, width: float = 380, name: str = "learned") -> str:
+def gait_bars(learned, best, *, width: float = 380, name: str = "learned", best_name: str = "best",
+              zoom: float = 1.0) -> str:
     """The learned gait's reward per step as a bar against the best gait's.
 
     Args:
         learned, best: :class:`~crawlerlib.learning.evaluation.Gait` (or ``None``).
         width: size in pixels.
         name: what to call the first gait (``"learned"``, ``"greedy"``).
+        best_name: what to call the second.
+        zoom: show it that many times larger, text and all.
     """
     rows = [(label, gait, paint) for label, gait, paint in
-            ((name, learned, GAIT_COLORS[0]), ("best", best, GAIT_COLORS[1])) if gait is not None]
+            ((name, learned, GAIT_COLORS[0]), (best_name, best, GAIT_COLORS[1])) if gait is not None]
     scale = max([abs(g.reward_per_step) for _, g, _ in rows] + [1e-9])
     bar_left, bar_w = 70.0, width - 130.0
     parts = []
@@ -657,9 +735,11 @@ def gait_bars(learned, best, *, width: float = 380, name: str = "learned") -> st
         parts.append(_text(bar_left, y + 28, escape(path), 10, "#616161", "start"))
     if learned is not None and best is not None and best.reward_per_step > 0:
         share = learned.reward_per_step / best.reward_per_step
-        parts.append(_text(bar_left, 8 + 34 * len(rows) + 8, f"{share:.0%} of the best gait", 11.5,
+        words = (f"{share:.0%} of the {best_name} gait" if share >= 0
+                 else f"walks backwards ({learned.reward_per_step:.2f} per step)")
+        parts.append(_text(bar_left, 8 + 34 * len(rows) + 8, escape(words), 11.5,
                            "#212121", "start", ' class="share"'))
-    return document(width, 20 + 34 * len(rows), parts, "learned gait against the best gait")
+    return document(width, 20 + 34 * len(rows), parts, "learned gait against the best gait", zoom=zoom)
 
 
 # --- the robot -------------------------------------------------------------------------------
@@ -676,7 +756,7 @@ def body_outline(pose) -> list[tuple[float, float]]:
 
 
 def robot(poses, *, width: float = 380, height: float = 170, duration: float = 0.25,
-          note: str = "") -> str:
+          note: str = "", zoom: float = 1.0) -> str:
     """The crawler drawn from its pose: ground, wheels, body, arm and the distance travelled.
 
     Args:
@@ -686,6 +766,7 @@ def robot(poses, *, width: float = 380, height: float = 170, duration: float = 0
         width, height: size in pixels.
         duration: seconds of the animation between the first and the last pose.
         note: a line of text under the distance (e.g. the surface or the last reward).
+        zoom: show it that many times larger, text and all.
     """
     poses = list(poses) if isinstance(poses, (list, tuple)) else [poses]
     last = poses[-1]
@@ -749,4 +830,4 @@ def robot(poses, *, width: float = 380, height: float = 170, duration: float = 0
         parts.append(_text(8, 31, escape(note), 11, "#424242", "start"))
     contact = "tip on the ground" if last.contact else "tip in the air"
     parts.append(_text(width - 8, 16, contact, 11, tip_color, "end"))
-    return document(width, height, parts, "the crawling robot")
+    return document(width, height, parts, "the crawling robot", zoom=zoom)

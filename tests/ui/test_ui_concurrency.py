@@ -41,7 +41,7 @@ def operations(d: LearningDashboard, rng: random.Random):
         lambda: d.reset_button.click(),
         lambda: d.run(rng.randint(1, 20)),
         lambda: setattr(d.alpha_slider, "value", rng.uniform(0.01, 1)),
-        lambda: setattr(d.gamma_slider, "value", rng.uniform(0, 0.99)),
+        lambda: setattr(d.gamma_slider, "value", rng.choice(d.gamma_slider.options)[1]),
         lambda: setattr(d.epsilon_slider, "value", rng.uniform(0, 1)),
         lambda: setattr(d.temperature_slider, "value", 10 ** rng.uniform(-2, 2)),
         lambda: setattr(d.lambda_slider, "value", rng.uniform(0, 1)),
