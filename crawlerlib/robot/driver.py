@@ -40,8 +40,15 @@ from crawlerlib.robot.errors import ProtocolError, RobotDisconnected, RobotError
 from crawlerlib.robot.ports import open_port
 from crawlerlib.robot.protocol import REPLY_SIZE, Reply
 
-#: The longest a single read blocks: short, so deadlines are kept to within this.
+#: The longest a single read blocks: short, so every read loop sees its deadline in time.
 POLL_INTERVAL = 0.05
+#: How far past its ``timeout`` a step (a walk with its confirmation) may return or raise,
+#: under any input: one read poll, plus time for a busy computer to schedule the driver.
+STEP_MARGIN = 0.25
+#: How long the line must be silent before a confirming state query inside a step.
+QUIET_GAP = POLL_INTERVAL
+#: The most bytes read at once (a flood is read in pieces this big, each checked).
+READ_CHUNK = 4096
 
 
 class LogRecord(NamedTuple):
@@ -159,13 +166,13 @@ class RobotLink:
     # --- the commands ---------------------------------------------------------------------
 
     def wait_until_ready(self, seconds: float) -> Reply:
-        """Ask for the state until the robot answers, for at most ``seconds``."""
+        """Ask for the state until the robot answers: for ``seconds``, plus one ``timeout``."""
         deadline = time.monotonic() + seconds
         while True:
-            remaining = deadline - time.monotonic()
             try:
-                return self.query_state(timeout=max(0.05, min(self.timeout, remaining)),
-                                        retries=0)
+                with self._lock:
+                    return self._state_attempt(deadline + self.timeout, quiet_for=self.timeout,
+                                               timeout=self.timeout)
             except (RobotTimeout, ProtocolError) as error:
                 if time.monotonic() >= deadline:
                     raise RobotTimeout(
@@ -181,29 +188,22 @@ class RobotLink:
         Only a clean reply counts (nothing but the reply on the line): a reply
         found among garbage may be a shifted or forged frame, so it is asked
         again rather than believed, even if two such replies agree.
+
+        Each attempt waits at most ``timeout`` for the reply; after a fault it
+        first waits for the line to fall quiet (at most ``2 × timeout``), so
+        the whole call ends within ``(retries + 1) × 3 × timeout + STEP_MARGIN``.
         """
         retries = self.retries if retries is None else retries
+        timeout = self.timeout if timeout is None else timeout
         with self._lock:
             error: RobotError | None = None
             for attempt in range(retries + 1):
                 if attempt:
                     self.stats.retries += 1
                 try:
-                    reply, clean = self._exchange(protocol.state_frame(),
-                                                  protocol.GET_CURRENT_STATE, timeout)
+                    return self._state_attempt(None, quiet_for=timeout, timeout=timeout)
                 except (RobotTimeout, ProtocolError) as failure:
                     error = failure
-                    continue
-                if clean:
-                    return reply
-                error = None
-                self._dirty = True
-            if error is None:
-                error = ProtocolError(
-                    f"The robot's answers on {self.port} came with garbage around them, so none "
-                    f"of them could be trusted. Check the cable or radio link, the baud rate "
-                    f"and the firmware (does it send anything besides the replies?).")
-                self.stats.protocol_errors += 1
             raise error
 
     def walk(self, action: int, expected: tuple[int, int] | None = None,
@@ -223,25 +223,33 @@ class RobotLink:
         another cell cannot be trusted (it may be a shifted frame, its reward
         made up) and raises :class:`ProtocolError`, as does a failed confirmation.
 
-        Never repeated on failure: the robot may have moved. After an error,
-        :meth:`query_state` tells where it is.
+        The whole walk, confirmation included, returns or raises within
+        ``timeout + STEP_MARGIN``, whatever arrives on the line. It is never
+        repeated on failure (the robot may have moved), and it refuses to start
+        after a failed command: :meth:`query_state` first finds the robot.
         """
         frame = protocol.walk_frame(action)
         plausible = {tuple(c) for c in (expected, start) if c is not None}
         with self._lock:
-            reply, clean = self._exchange(frame, protocol.WALK_AND_RETURN)
+            deadline = time.monotonic() + self.timeout
+            if self._dirty and self._serial is not None and not self._lost:
+                raise RobotError(
+                    f"The last command on {self.port} failed, so the robot's position is not "
+                    f"known and a late reply may still arrive: ask where it is first "
+                    f"(reset(), or link.query_state()).")
+            reply, clean = self._exchange(frame, protocol.WALK_AND_RETURN, deadline)
             if clean and (expected is None or reply.cell in plausible):
                 return reply
             self._dirty = self._dirty or not clean
             self.stats.confirmations += 1
             try:
-                check = self.query_state()
+                check = self._confirm(deadline)
             except RobotError as error:
                 self.stats.protocol_errors += 1
                 raise ProtocolError(
                     f"The reply to WALK_AND_RETURN (x={reply.x}, y={reply.y}, reward "
                     f"{reply.reward}) needed confirming, but asking the robot where it is "
-                    f"failed too ({error}). The step is lost; reset() asks the robot again."
+                    f"failed ({error}). The step is lost; reset() asks the robot again."
                 ) from None
             if check.cell != reply.cell:
                 self.stats.protocol_errors += 1
@@ -269,85 +277,137 @@ class RobotLink:
         """
         frame = protocol.servo_frame(x_id, x_min, x_max, y_id, y_min, y_max)
         with self._lock:
+            deadline = time.monotonic() + self.timeout
             if wait_reply:
-                return self._exchange(frame, protocol.SET_SERVO_POSITION)[0]
-            self._prepare()
+                return self._exchange(frame, protocol.SET_SERVO_POSITION, deadline)[0]
+            self._prepare(deadline)
             self._write(frame)
             return None
 
+    # --- state queries --------------------------------------------------------------------
+
+    def _state_attempt(self, deadline: float | None, *, quiet_for: float,
+                       timeout: float | None = None) -> Reply:
+        """One state query: a clean reply, or :class:`RobotTimeout` / :class:`ProtocolError`.
+
+        After a fault it first waits for a quiet line (``quiet_for``, at most
+        twice that); then it waits ``timeout`` for the reply. Nothing goes past
+        ``deadline`` (``None``: no overall limit).
+        """
+        end = float("inf") if deadline is None else deadline
+        self._prepare(end, quiet_for=quiet_for)
+        reply_deadline = end if timeout is None else min(end, time.monotonic() + timeout)
+        self._write(protocol.state_frame())
+        try:
+            reply, clean = self._read_reply(protocol.GET_CURRENT_STATE, reply_deadline)
+        except (RobotTimeout, ProtocolError):
+            self._dirty = True
+            raise
+        if clean:
+            return reply
+        self._dirty = True
+        self.stats.protocol_errors += 1
+        raise ProtocolError(
+            f"The robot's answer to GET_CURRENT_STATE on {self.port} came with garbage around it, "
+            f"so it cannot be trusted. Check the cable or radio link, the baud rate and the "
+            f"firmware (does it send anything besides the replies?).")
+
+    def _confirm(self, deadline: float) -> Reply:
+        """A clean state reply before ``deadline`` (the walk's own), asking as often as time allows."""
+        error: RobotError | None = None
+        while time.monotonic() < deadline:
+            if error is not None:
+                self.stats.retries += 1
+            try:
+                return self._state_attempt(deadline, quiet_for=QUIET_GAP)
+            except (RobotTimeout, ProtocolError) as failure:
+                error = failure
+        raise error or RobotTimeout(f"no time was left within timeout={self.timeout:g} s")
+
     # --- one exchange ---------------------------------------------------------------------
 
-    def _exchange(self, frame: bytes, kind: int, timeout: float | None = None
-                  ) -> tuple[Reply, bool]:
+    def _exchange(self, frame: bytes, kind: int, deadline: float) -> tuple[Reply, bool]:
         """Send ``frame`` and read its reply; ``clean`` is False if garbage came with it."""
-        self._prepare()
+        self._prepare(deadline, quiet_for=self.timeout)
         self._write(frame)
         try:
-            return self._read_reply(kind, self.timeout if timeout is None else timeout)
+            return self._read_reply(kind, deadline)
         except (RobotTimeout, ProtocolError):
             self._dirty = True
             raise
 
-    def _prepare(self) -> None:
-        """Make sure the port is usable and nothing old waits on the line."""
+    def _prepare(self, deadline: float, *, quiet_for: float | None = None) -> None:
+        """Make sure the port is usable and nothing old waits on the line.
+
+        After a fault, wait until the line has been quiet for ``quiet_for``, for
+        at most twice that (and never past ``deadline``): a reply that was
+        merely late arrives now and is not taken for the next answer. Otherwise
+        throw away what waits, for at most one poll: a line that keeps sending
+        is noise, and the next reply's checks still apply.
+        """
         if self._serial is None:
             raise RobotDisconnected(f"the port {self.port} is closed; open a new connection")
         if self._lost:
             raise RobotDisconnected(self._lost)
+        now = time.monotonic()
         if self._dirty:
-            self._drain()
+            quiet_for = self.timeout if quiet_for is None else quiet_for
+            self._wait_quiet(quiet_for, min(deadline, now + 2 * quiet_for))
             self._dirty = False
-        else:
-            # in_waiting counts bytes on a device but is only 0 or 1 on a socket: loop.
-            while waiting := self._waiting():
-                self._junk(self._io(self._serial.read, waiting))
+            return
+        until = min(deadline, now + POLL_INTERVAL)
+        while time.monotonic() < until:
+            waiting = self._waiting()
+            if not waiting:
+                return
+            # in_waiting counts bytes on a device but is only 0 or 1 on a socket.
+            self._junk(self._io(self._serial.read, waiting if waiting > 1 else READ_CHUNK))
 
-    def _drain(self) -> None:
-        """After a fault: throw bytes away until the line has been quiet for ``timeout``.
-
-        A reply that was merely late arrives now and is not taken for the answer
-        to the next command. A line that never falls quiet (noise) is given up
-        on after three timeouts; the next reply's checks still apply.
-        """
-        started = quiet_since = time.monotonic()
+    def _wait_quiet(self, quiet_for: float, until: float) -> None:
+        quiet_since = time.monotonic()
         while True:
             now = time.monotonic()
-            if now - quiet_since >= self.timeout or now - started >= 3 * self.timeout:
+            if now - quiet_since >= quiet_for or now >= until:
                 return
-            junk = self._io(self._serial.read, 4096)
+            junk = self._io(self._serial.read, READ_CHUNK)
             if junk:
                 self._junk(junk)
                 quiet_since = time.monotonic()
 
-    def _read_reply(self, kind: int, timeout: float) -> tuple[Reply, bool]:
-        deadline = time.monotonic() + timeout
+    def _read_reply(self, kind: int, deadline: float) -> tuple[Reply, bool]:
+        """Read until a valid reply or ``deadline``: ``(reply, clean)``.
+
+        Reads what is needed for a reply; after junk, reads up to
+        :data:`READ_CHUNK` at a time so that a flood is read as fast as it comes.
+        """
         expect = kind if self.strict else None
         buffer = bytearray()
         skipped = 0
         while True:
-            chunk = self._io(self._serial.read, max(1, REPLY_SIZE - len(buffer)))
-            buffer += chunk
-            if len(buffer) >= REPLY_SIZE:
-                reply, start = protocol.find_reply(buffer, rows=self.rows, cols=self.cols,
-                                                   expect_type=expect)
-                if start:
-                    self._junk(bytes(buffer[:start]))
-                    skipped += start
-                    del buffer[:start]
-                if reply is not None:
-                    self._record("rx", bytes(buffer[:REPLY_SIZE]))
-                    self.stats.replies += 1
-                    trailing = bytes(buffer[REPLY_SIZE:])
-                    if trailing:
-                        self._junk(trailing)
-                    clean = not skipped and not trailing and not self._waiting()
-                    if skipped:
-                        self.stats.resyncs += 1
-                    return reply, clean
             if time.monotonic() >= deadline:
-                return self._fail(kind, timeout, bytes(buffer), skipped)
+                return self._fail(kind, deadline, bytes(buffer), skipped)
+            size = READ_CHUNK if skipped else max(1, REPLY_SIZE - len(buffer))
+            buffer += self._io(self._serial.read, size)
+            if len(buffer) < REPLY_SIZE:
+                continue
+            reply, start = protocol.find_reply(buffer, rows=self.rows, cols=self.cols,
+                                               expect_type=expect)
+            if start:
+                self._junk(bytes(buffer[:start]))
+                skipped += start
+                del buffer[:start]
+            if reply is not None:
+                self._record("rx", bytes(buffer[:REPLY_SIZE]))
+                self.stats.replies += 1
+                trailing = bytes(buffer[REPLY_SIZE:])
+                if trailing:
+                    self._junk(trailing)
+                clean = not skipped and not trailing and not self._waiting()
+                if skipped:
+                    self.stats.resyncs += 1
+                return reply, clean
 
-    def _fail(self, kind: int, timeout: float, partial: bytes, skipped: int):
+    def _fail(self, kind: int, deadline: float, partial: bytes, skipped: int):
         name = protocol.COMMAND_NAMES[kind]
         if partial:
             self._junk(partial)
@@ -355,13 +415,13 @@ class RobotLink:
             self.stats.timeouts += 1
             moved = " It may or may not have moved." if kind == protocol.WALK_AND_RETURN else ""
             raise RobotTimeout(
-                f"The robot did not answer {name} within {timeout:g} s on {self.port}.{moved} "
-                f"Is it switched on and in range? (Allow more time with timeout=...)")
+                f"The robot did not answer {name} within {self.timeout:g} s on {self.port}."
+                f"{moved} Is it switched on and in range? (Allow more time with timeout=...)")
         self.stats.protocol_errors += 1
         what = (f"an incomplete reply ({partial.hex(' ')})" if partial and not skipped
                 else f"{skipped + len(partial)} bytes that are not a valid reply")
         raise ProtocolError(
-            f"The robot sent {what} to {name} within {timeout:g} s on {self.port}. Check the "
+            f"The robot sent {what} to {name} within {self.timeout:g} s on {self.port}. Check the "
             f"baud rate ({self.baudrate}), the cable or radio link, and the firmware.")
 
     # --- bytes on the line ----------------------------------------------------------------

@@ -209,14 +209,13 @@ def find_reply(buffer: bytes | bytearray, *, rows: int = 5, cols: int = 5,
         reply and may be thrown away.
     """
     last_start = len(buffer) - REPLY_SIZE
-    for start in range(max(0, last_start + 1)):
-        if buffer[start + 1] != REPLY_DATA_LENGTH:
-            continue
-        try:
-            return parse_reply(bytes(buffer[start:start + REPLY_SIZE]), rows=rows, cols=cols,
-                               expect_type=expect_type), start
-        except ProtocolError:
-            continue
+    find = buffer.find
+    start = find(REPLY_DATA_LENGTH, 1) - 1  # a reply's second byte is its length, 3
+    while 0 <= start <= last_start:
+        kind, _, x, y, reward = buffer[start:start + REPLY_SIZE]
+        if x < cols and y < rows and (expect_type is None or kind == expect_type):
+            return Reply(kind, x, y, reward - 256 if reward > 127 else reward), start
+        start = find(REPLY_DATA_LENGTH, start + 2) - 1
     return None, max(0, last_start + 1)
 
 

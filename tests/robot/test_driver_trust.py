@@ -64,3 +64,22 @@ def test_a_stalled_servo_is_the_truth_without_a_second_question():
             assert robot.stats.confirmations == 0 and robot.stats.commands == 3
     finally:
         server.close()
+
+
+def test_after_a_failed_walk_the_link_asks_where_the_robot_is_before_it_walks_again():
+    from crawlerlib.robot.driver import RobotLink
+    from crawlerlib.robot.errors import RobotTimeout
+
+    server = ScriptedRobot(cl.recorded_robot(), lambda n, reply: b"" if n == 1 else reply,
+                           start="A3")
+    try:
+        with RobotLink(server.url, timeout=TIMEOUT) as link:
+            with pytest.raises(RobotTimeout):
+                link.walk(Action.RIGHT)
+            with pytest.raises(RobotError, match="ask where it is first"):
+                link.walk(Action.RIGHT)  # refused: nothing sent
+            assert link.query_state().cell == (3, 1)  # the lost walk did move it to B3
+            assert link.walk(Action.DOWN).cell == (4, 1)
+            assert [r[0] for r in server.sent] == [0x1E, 0x1B, 0x1E, 0x1B]
+    finally:
+        server.close()
