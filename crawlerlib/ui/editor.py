@@ -195,7 +195,7 @@ class RewardEditor:
             widgets.HBox([self.wall_boxes[Action.LEFT], self.wall_boxes[Action.RIGHT]]),
             widgets.HBox([self.terminal_box, self.start_button]),
         ])
-        size_panel = widgets.HBox([self.rows_field, self.cols_field, self.resize_button])
+        size_panel = self.size_panel = widgets.HBox([self.rows_field, self.cols_field, self.resize_button])
         file_panel = widgets.HBox([self.path_field, self.load_button, self.save_button])
         side = widgets.VBox([cell_panel, size_panel, file_panel])
         self.widget = widgets.VBox([

@@ -226,3 +226,110 @@ def test_a_q_table_of_another_size_is_refused_when_the_editor_is_made():
         RewardEditor(CrawlerSim(), Q=small)
     with pytest.raises(ValueError, match="Q must be a QTable"):
         RewardEditor(CrawlerSim(), Q=np.zeros((25, 4)))
+
+
+def svg_size(text):
+    root = ET.fromstring(text)
+    return float(root.get("width")), float(root.get("height"))
+
+
+def test_the_drawing_keeps_its_size_when_gaits_are_shown_or_grow():
+    world = cl.recorded_robot()
+    editor = RewardEditor(world, Q=cl.QTable(world))
+    plain = svg_size(editor.picture.value)
+    editor.best_box.value = True
+    editor.learned_box.value = True
+    assert svg_size(editor.picture.value) == plain  # the side panel did not move
+    editor.view_buttons.value = "q"
+    assert svg_size(editor.picture.value) == plain
+    long = cl.Gait([f"{c}{r}" for c, r in zip("AABBCCDDEEDDCCBB", [0, 1] * 8)][:12], 1.25)
+    options = dict(legend_lines=4, explain=True)
+    assert svg_size(cl.ui.svg.reward_table(world, gaits={"best": long, "learned": long}, **options)) == plain
+    legend = [t.text for t in ET.fromstring(cl.ui.svg.reward_table(world, gaits={"best": long}, **options))
+              .iter(f"{{{NS['s']}}}text") if t.get("class") == "legend"]
+    assert len(legend) == 2 and " ".join(legend).count("→") == 12  # wrapped, nothing lost
+
+
+def text_box(text):
+    """The box a side number covers (pixels), from its anchor, size and length."""
+    x, y, n = float(text.get("x")), float(text.get("y")), len(text.text)
+    size, width = 13.0, 0.62 * 13.0 * n
+    sides = ("cl-up", "cl-down", "cl-left", "cl-right")
+    side = next(name for name in text.get("class").split() if name in sides)
+    left = {"cl-left": x, "cl-right": x - width}.get(side, x - width / 2)
+    return left, y - 0.75 * size, left + width, y + 0.2 * size
+
+
+def crosses(line, box, steps=50):
+    x1, y1, x2, y2 = (float(line.get(k)) for k in ("x1", "y1", "x2", "y2"))
+    points = ((x1 + (x2 - x1) * t / steps, y1 + (y2 - y1) * t / steps) for t in range(steps + 1))
+    return any(box[0] <= x <= box[2] and box[1] <= y <= box[3] for x, y in points)
+
+
+@pytest.mark.parametrize("view", ["rewards", "q"])
+def test_gait_arrows_do_not_cover_the_numbers(view):
+    world = cl.recorded_robot()
+    Q = cl.QTable(world)
+    gait = cl.Gait(["A3", "B3", "B4", "A4"], 5.75)
+    gaits = {"learned": gait, "best": gait}  # both on the same cells: the worst case
+    if view == "q":
+        root = ET.fromstring(cl.ui.svg.q_values(Q, world, gaits=gaits))
+    else:
+        root = ET.fromstring(cl.ui.svg.reward_table(world, gaits=gaits))
+    lines = [e for e in root.iter(f"{{{NS['s']}}}line") if e.get("class") == "gait"]
+    numbers = [t for t in root.iter(f"{{{NS['s']}}}text")
+               if any(c in (t.get("class") or "") for c in ("cl-up", "cl-down", "cl-left", "cl-right"))]
+    assert len(lines) == 8 and numbers
+    covered = [(line.get("data-gait"), number.text) for line in lines for number in numbers
+               if crosses(line, text_box(number))]
+    assert covered == []
+
+
+def test_a_key_and_tooltips_say_which_cell_and_move_a_number_belongs_to():
+    editor = RewardEditor(cl.recorded_robot())
+    root = ET.fromstring(editor.picture.value)
+    key = " ".join(t.text for t in root.iter(f"{{{NS['s']}}}text") if t.get("class") == "key")
+    assert "top ↑ UP" in key and "bottom ↓ DOWN" in key and "reward of a move from its cell" in key
+    tips = {t.find("s:title", NS).text for t in cell(editor, "B3").findall("s:text", NS)
+            if t.find("s:title", NS) is not None}
+    assert {"B3 DOWN: reward 20", "B3 UP: reward -9", "B3 RIGHT: reward 17", "B3 LEFT: reward -8"} <= tips
+    assert numbers(editor, "B3")["down"] == "20"  # the number itself reads as before
+
+
+def numbers(editor, label):
+    out = {}
+    for text in cell(editor, label).findall("s:text", NS):
+        for name in text.get("class", "").split():
+            if name in ("cl-up", "cl-down", "cl-left", "cl-right"):
+                out[name[3:]] = text.text
+    return out
+
+
+def test_simple_hides_what_means_nothing_while_modelling_rewards():
+    editor = RewardEditor(cl.GridWorld(5, 5), simple=True)
+    hidden = [editor.view_buttons, editor.learned_box, editor.terminal_box, *editor.wall_boxes.values()]
+    assert all(w.layout.display == "none" for w in hidden)
+    assert editor.size_panel.layout.display == "none"  # rows, columns, resize
+    assert all(editor.reward_fields[a].layout.display != "none" for a in A)
+    assert editor.best_box.description == "the gait your model plans"
+    editor.set_reward("A0", "RIGHT", 5)
+    editor.set_reward("B0", "LEFT", 1)
+    editor.best_box.value = True
+    legends = [t.text for t in ET.fromstring(editor.picture.value).iter(f"{{{NS['s']}}}text")
+               if t.get("class") == "legend"]
+    assert legends and legends[0].startswith("the gait your model plans: A0 → B0")
+    assert "the gait your model plans" in editor.gaits()
+    plain = RewardEditor(cl.GridWorld(5, 5))
+    assert plain.view_buttons.layout.display != "none" and plain.best_box.description == "best gait"
+
+
+def test_clicks_on_a_zoomed_drawing_pick_the_right_cell():
+    editor = RewardEditor(cl.recorded_robot(), zoom=1.5)
+    width, _ = svg_size(editor.picture.value)
+    drawn = float(ET.fromstring(editor.picture.value).get("viewBox").split()[2])
+    assert width == pytest.approx(1.5 * drawn, abs=1)
+    row, col = 3, 1
+    x, y = grid_centre(editor.picture.value, row, col)
+    assert editor.clicks.handle({"type": "click", "relativeX": x * 1.5, "relativeY": y * 1.5}) == "B3"
+    with pytest.raises(ValueError, match="zoom"):
+        RewardEditor(cl.recorded_robot(), zoom=0)
