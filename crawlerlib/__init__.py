@@ -32,6 +32,7 @@ from crawlerlib.learning.policies import (
     Softmax,
 )
 from crawlerlib.learning.qtable import QTable, QTableFileError
+from crawlerlib.learning.vdbe import VDBE, VDBESoftmax
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.crawler import CrawlerSim
 from crawlerlib.worlds.gridworld import GridWorld
