@@ -9,10 +9,11 @@ stays responsive; the pictures are redrawn at most 20 times a second.
 
 Tabs: *Policy* (ε-greedy with decay, Softmax, Greedy, Human trainer),
 *Algorithm* (Q-learning, SARSA, Q(λ), SARSA(λ), model-based value iteration;
-the initial Q value), *Human trainer* (move buttons, keys, record a
-demonstration and replay it into the learner), *Environment* (Simulation,
-Virtual robot, Serial robot; the Q-table stays, so a policy learned in
-simulation is tried on the robot) and *Files* (save and load the Q-table).
+the initial Q value), *Human trainer* (move buttons; the arrow keys and W A S D
+over the robot; record a demonstration and replay it into the learner),
+*Environment* (Simulation, Virtual robot, Serial robot, and the surface; the
+Q-table stays, so a policy learned in simulation is tried on the robot) and
+*Files* (save and load the Q-table; fit the simulator to what a robot measured).
 
 Every button has a method: ``start()``, ``pause()``, ``step()``, ``reset()``,
 ``run(steps)`` (bounded and synchronous, for notebooks run without a
@@ -135,17 +136,23 @@ class LearningDashboard:
         env: the simulation to learn in (default: ``CrawlerSim(noise=1.0)``).
         Q: a QTable to go on learning (default: a new one with ``initial``).
         policy: one of :data:`POLICIES`.
-        algorithm: one of :data:`ALGORITHMS`.
+        algorithm: one of :data:`ALGORITHMS` (default: the lab's, ``cl.LAB_SETTINGS``).
         alpha, gamma, epsilon, temperature, lam: the starting values of the sliders
-            (within their ranges, :data:`RANGES`; γ up to 0.999).
-        initial: the Q-table's initial value (used again by *reset*; default 0, or the
-            initial value of the ``Q`` given).
+            (within their ranges, :data:`RANGES`; γ up to 0.999). α, γ and ε default to
+            the lab's settings (``cl.LAB_SETTINGS``).
+        initial: the Q-table's initial value (used again by *reset*; default: the lab's,
+            or the initial value of the ``Q`` given).
         steps: steps per episode; at its end the robot starts again in the start cell
             (the paper's lab: one episode of 300 steps).
         speed: steps per second (``None``: as fast as possible).
         seed: seed of the environment and the policies (reproducible runs).
         name: a new dashboard with the same name closes this one (re-running a cell).
         virtual_options: options of the virtual robot (e.g. ``{"move_time": 0}``).
+        layout: ``"full"`` (tabs, and the live reward table beside the pictures) or
+            ``"compact"`` for a lecture: the robot, the reward curve and the gait bars beside
+            one short row of sliders (speed, ε, α, γ), the tabs and the table folded away
+            underneath; it fits a 1024 × 768 screen.
+        font_scale: text and drawings this many times larger (a projector: 1.5; 0.5 to 3).
 
     Attributes:
         Q, agent, learner, experiment: the learning objects (take ``lock`` to change them).
@@ -154,14 +161,10 @@ class LearningDashboard:
         runner: the background :class:`Runner`.
         rewards: the recent rewards (for the plot).
 
-    The defaults are chosen for a first run on the simulator: Start, and the learned gait
-    walks forward within 10 s (200 steps) in about 4 of 5 seeds and is the best gait
-    (D3 → D4 → E4 → E3, 5.00 per step) within a minute (1200 steps) in about 9 of 10
-    (measured over 100 seeds; ``tests/ui/test_ui_dashboard.py`` checks it over 40). With
-    ε = 0.2 it is about 7 in 10 within a minute; episodes of 300 steps would send the robot
-    back to the start cell, and its greedy gait from there often does not walk yet. Optimistic
-    initial values (``initial=20``) find the best gait faster still, but they change what a
-    greedy learner does after a demonstration (lesson 04), so they are the hint for a stuck run.
+    The defaults are the lab's settings, chosen for a first run: Start, and the learned gait
+    soon walks forward (``tests/ui/test_ui_dashboard.py`` checks how often, over seeds).
+    Steer the human trainer with the buttons, or with the arrow keys and W A S D while the
+    mouse pointer is over the robot.
 
     Example::
 
@@ -193,8 +196,9 @@ class LearningDashboard:
         check_choice("layout", layout, LAYOUTS)
         self.layout = layout
         self.font_scale = check_number("font_scale", font_scale, 0.5, 3.0)
-        # the drawings' size (before the zoom): two of them side by side fit 1024 px at 1.5
-        self._size = {"width": 320, "height": 150} if layout == "compact" else {"width": 380, "height": 170}
+        # the drawings' size (before the zoom): in the compact layout two of them side by side
+        # fit a 1024 px wide screen even at font_scale 1.5
+        self._size = {"width": 300, "height": 150} if layout == "compact" else {"width": 380, "height": 170}
         self._close_previous(name)
         self.name = name
         self.lock = threading.RLock()
@@ -249,8 +253,10 @@ class LearningDashboard:
 
     def _build(self, policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed):
         compact = self.layout == "compact"
-        slider = dict(continuous_update=True, style={"description_width": "62px" if compact else "100px"},
-                      layout=widgets.Layout(width="235px" if compact else "350px"))
+        scale = self.font_scale
+        label_width = (50 if compact else 100) * scale
+        slider = dict(continuous_update=True, style={"description_width": f"{label_width:.0f}px"},
+                      layout=widgets.Layout(width="235px" if compact else f"{250 + label_width:.0f}px"))
         # Controls
         self.start_button = widgets.Button(description="Start", icon="play", button_style="success")
         self.pause_button = widgets.Button(description="Pause", icon="pause")
@@ -267,10 +273,11 @@ class LearningDashboard:
                                                     style={"description_width": "100px"},
                                                     layout=widgets.Layout(width="200px"))
         # Fixed heights: a line that appears or changes never pushes the controls down.
-        self.counter = widgets.HTML(layout=widgets.Layout(min_height="22px"))
-        self.status = widgets.HTML(layout=widgets.Layout(min_height="22px"))
+        line = f"{22 * scale:.0f}px"
+        self.counter = widgets.HTML(layout=widgets.Layout(min_height=line))
+        self.status = widgets.HTML(layout=widgets.Layout(min_height=line))
         self.hint = widgets.HTML(f'<span style="color:#616161">{svg.escape(STUCK_HINT)}</span>',
-                                 layout=widgets.Layout(min_height="20px"))
+                                 layout=widgets.Layout(min_height=line))
         # Policy
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
         self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
