@@ -1,17 +1,24 @@
-"""Fixtures for the browser tests: a JupyterLab server on 127.0.0.1 and Debian's Chromium.
+"""Fixtures for the browser tests: Jupyter servers on 127.0.0.1 and Debian's Chromium.
 
 Every test in this folder is marked ``browser``. Without ``/usr/bin/chromium``, Playwright
-for Python or JupyterLab the tests are skipped with a reason that says what to install;
-``.ci/run`` installs Chromium, so CI always runs them.
+for Python, JupyterLab, Notebook 7 or Voilà the tests are skipped with a reason that says
+what to install; ``.ci/run`` installs Chromium, so CI always runs them.
 
-The server serves a temporary copy of ``notebooks/`` (running a lesson never touches the
-committed notebooks), with its own config, data, runtime, settings and workspace
-directories, a random token and a free port, and is stopped after the session — also
-when a test fails.
+Each test gets its own server — ``lab_server`` (JupyterLab), ``notebook_server``
+(Notebook 7) or ``voila_server`` (the presenter page, started with the command that
+``python run.py present`` runs). A server serves a temporary copy of ``notebooks/``
+(running a lesson never touches the committed notebooks), with its own config, data,
+runtime, settings and workspace directories, a random token and a free port; it is
+stopped with its kernels when the test ends, also when the test fails (then its log is
+printed with the page's console and a screenshot is saved in ``screenshots/``).
+
+The drivers that use a page the way a student does are in ``browser_drivers.py``.
 """
 
 from __future__ import annotations
 
+import glob
+import importlib.util
 import json
 import os
 import re
@@ -35,9 +42,9 @@ CHROMIUM = Path("/usr/bin/chromium")
 #: Chromium flags known to work on these machines (../shared/notes/jupyter-and-testing.md).
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]
-#: JupyterLab user settings for the test server: no autosave, no news or update checks,
-#: every cell attached to the page (so widgets below the fold are in the DOM), and the
-#: notebook's own kernel started without asking.
+#: JupyterLab / Notebook 7 user settings for the test servers: no autosave, no news or
+#: update checks, every cell attached to the page (so widgets below the fold are in the
+#: DOM), and the notebook's own kernel started without asking.
 LAB_SETTINGS = {
     "@jupyterlab/docmanager-extension/plugin": {"autosave": False},
     "@jupyterlab/apputils-extension/notification": {"fetchNews": "false", "checkForUpdates": False},
@@ -52,11 +59,12 @@ def missing_requirement() -> str | None:
                 "(apt-get install -y chromium; .ci/run installs it)")
     for module, hint in (("playwright.sync_api", "playwright (pip install playwright; "
                                                  "no browser download is needed)"),
-                         ("jupyterlab", "jupyterlab"), ("jupyterlab_widgets", "jupyterlab_widgets")):
+                         ("jupyterlab", "jupyterlab"), ("jupyterlab_widgets", "jupyterlab_widgets"),
+                         ("notebook", "notebook (Notebook 7)"), ("voila", "voila")):
         try:
             __import__(module)
         except ImportError:
-            return f"browser tests need {hint} in {sys.prefix}"
+            return f"browser tests need {hint} in {sys.prefix} (python run.py installs environment.txt)"
     return None
 
 
@@ -83,8 +91,21 @@ def _term_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-class LabServer:
-    """A JupyterLab server started from this environment's Python; stop() always stops it."""
+def run_script():
+    """run.py as a module: the tests start the presenter with the very command it runs."""
+    spec = importlib.util.spec_from_file_location("crawlerlib_run_script", ROOT / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+class Server:
+    """A Jupyter-based server started from this environment's Python; stop() always stops it.
+
+    Subclasses say which command to run (:meth:`command`) and when it is ready (:meth:`ready`).
+    """
+
+    name = "server"
 
     def __init__(self, base: Path):
         self.base = base
@@ -93,79 +114,75 @@ class LabServer:
         self.token = secrets.token_hex(16)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.log_path = base / "jupyterlab.log"
+        self.log_path = base / f"{self.name}.log"
         self.proc: subprocess.Popen | None = None
+        self.log = None
 
-    def start(self, timeout: float = 90.0) -> None:
-        shutil.copytree(ROOT / "notebooks", self.root / "notebooks",
-                        ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    def command(self) -> list:
+        raise NotImplementedError
+
+    def ready(self) -> bool:
+        raise NotImplementedError
+
+    def environment(self) -> dict:
         settings = self.base / "settings"
         for plugin, values in LAB_SETTINGS.items():
             path = settings / f"{plugin}.jupyterlab-settings"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(values))
-        env = dict(os.environ,
-                   JUPYTER_CONFIG_DIR=str(self.base / "config"),
-                   JUPYTER_DATA_DIR=str(self.base / "data"),
-                   JUPYTER_RUNTIME_DIR=str(self.runtime),
-                   JUPYTERLAB_SETTINGS_DIR=str(settings),
-                   JUPYTERLAB_WORKSPACES_DIR=str(self.base / "workspaces"),
-                   IPYTHONDIR=str(self.base / "ipython"),
-                   PYDEVD_DISABLE_FILE_VALIDATION="1")
-        cmd = [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root",
-               "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={self.port}", "--ServerApp.port_retries=0",
-               f"--IdentityProvider.token={self.token}", f"--ServerApp.root_dir={self.root}",
-               "--LabApp.news_url=", "--LabApp.extension_manager=readonly",
-               "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate"]
+        return dict(os.environ,
+                    JUPYTER_CONFIG_DIR=str(self.base / "config"),
+                    JUPYTER_DATA_DIR=str(self.base / "data"),
+                    JUPYTER_RUNTIME_DIR=str(self.runtime),
+                    JUPYTERLAB_SETTINGS_DIR=str(settings),
+                    JUPYTERLAB_WORKSPACES_DIR=str(self.base / "workspaces"),
+                    IPYTHONDIR=str(self.base / "ipython"),
+                    PYDEVD_DISABLE_FILE_VALIDATION="1")
+
+    def start(self, timeout: float = 90.0) -> None:
+        shutil.copytree(ROOT / "notebooks", self.root / "notebooks",
+                        ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+        env = self.environment()
+        self.runtime.mkdir(parents=True, exist_ok=True)
         self.log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(cmd, cwd=self.root, env=env, stdout=self.log, stderr=subprocess.STDOUT,
-                                     start_new_session=True, preexec_fn=_term_with_parent)
+        self.proc = subprocess.Popen(self.command(), cwd=self.root, env=env, stdout=self.log,
+                                     stderr=subprocess.STDOUT, start_new_session=True,
+                                     preexec_fn=_term_with_parent)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"JupyterLab exited with {self.proc.returncode}:\n{self.log_text()}")
+                raise RuntimeError(f"{self.name} exited with {self.proc.returncode}:\n{self.log_text()}")
             try:
-                self.api("GET", "/api/status")
-                self.api("GET", "/lab/api/settings")
-                return
+                if self.ready():
+                    return
             except (OSError, urllib.error.URLError):
-                time.sleep(0.3)
-        raise RuntimeError(f"JupyterLab did not answer within {timeout:.0f} s:\n{self.log_text()}")
+                pass
+            time.sleep(0.3)
+        raise RuntimeError(f"{self.name} did not answer within {timeout:.0f} s:\n{self.log_text()}")
 
-    def api(self, method: str, path: str, body: dict | None = None, timeout: float = 10.0):
-        data = None if body is None else json.dumps(body).encode()
-        request = urllib.request.Request(self.url + path, data=data, method=method,
-                                         headers={"Authorization": f"token {self.token}",
-                                                  "Content-Type": "application/json"})
+    def get(self, path: str, timeout: float = 10.0) -> bytes:
+        request = urllib.request.Request(self.url + path, headers={"Authorization": f"token {self.token}"})
         with urllib.request.urlopen(request, timeout=timeout) as response:
-            text = response.read()
-        return json.loads(text) if text else None
-
-    def lab_url(self, path: str) -> str:
-        return f"{self.url}/lab/tree/{path}?token={self.token}&reset"
+            return response.read()
 
     def log_text(self) -> str:
         return self.log_path.read_text(errors="replace")[-6000:] if self.log_path.exists() else ""
 
-    # --- the kernels of the open notebooks -------------------------------------------------
-    def kernel_id(self, notebook: str) -> str:
-        for session in self.api("GET", "/api/sessions"):
-            if session.get("path") == notebook and session.get("kernel"):
-                return session["kernel"]["id"]
-        raise LookupError(f"no kernel runs {notebook}")
+    # --- the kernels --------------------------------------------------------------------------
+    def connection_file(self, notebook: str) -> Path:
+        raise NotImplementedError
 
     def run_in_kernel(self, notebook: str, code: str, timeout: float = 30.0) -> str:
         """Run code in the notebook's own kernel (a second client) and return its stdout.
 
-        For what the page does not show, such as the policy's ε. The notebook's page does
-        not display this output (it belongs to another client's request).
+        For what the page does not show, such as the policy's ε. The page does not display
+        this output (it belongs to another client's request).
         """
         from queue import Empty
 
         from jupyter_client import BlockingKernelClient
 
-        connection = self.runtime / f"kernel-{self.kernel_id(notebook)}.json"
-        client = BlockingKernelClient(connection_file=str(connection))
+        client = BlockingKernelClient(connection_file=str(self.connection_file(notebook)))
         client.load_connection_file()
         client.start_channels()
         deadline = time.monotonic() + timeout
@@ -207,19 +224,15 @@ class LabServer:
             client.stop_channels()
         return "".join(out)
 
-    def shutdown_kernels(self) -> None:
-        for session in self.api("GET", "/api/sessions"):
-            try:
-                self.api("DELETE", f"/api/sessions/{session['id']}", timeout=20)
-            except (OSError, urllib.error.URLError):
-                pass
+    def graceful_stop(self) -> None:
+        """Ask the server to stop (subclasses: an API call); stop() kills what is left."""
 
     def stop(self) -> None:
         if self.proc is None:
             return
         if self.proc.poll() is None:
             try:
-                self.api("POST", "/api/shutdown", timeout=5)  # also shuts down the kernels
+                self.graceful_stop()
                 self.proc.wait(timeout=20)
             except (OSError, urllib.error.URLError, subprocess.TimeoutExpired):
                 pass
@@ -231,115 +244,137 @@ class LabServer:
                 self.proc.wait(timeout=10)
             except (ProcessLookupError, subprocess.TimeoutExpired):
                 pass
-        self.log.close()
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # kernels left in the group, if any
+        except ProcessLookupError:
+            pass
+        if self.log is not None:
+            self.log.close()
 
 
-# --- driving a notebook the way a student does ------------------------------------------------
-#: A widget shown as its Python repr instead of a widget: the front-end package is missing.
-WIDGET_REPR = (r"\b(Int|Float)(Range|Log)?(Slider|Text|Progress)\("
-               r"|\b(HBox|VBox|Box|GridBox|Tab|Button|Dropdown|ToggleButtons|Label|HTML|Output|Play|Checkbox"
-               r"|RadioButtons)\((value|children|layout|description)"
-               r"|\b(LearningDashboard|RewardEditor|ValueIterationStepper)\(")  # crawlerlib's apps
+class JupyterServer(Server):
+    """JupyterLab (``app="lab"``) or Notebook 7 (``app="notebook"``)."""
+
+    def __init__(self, base: Path, app: str = "lab"):
+        self.app = app
+        self.name = {"lab": "JupyterLab", "notebook": "Notebook 7"}[app]
+        super().__init__(base)
+
+    def command(self) -> list:
+        own = {"lab": ["--LabApp.news_url=", "--LabApp.extension_manager=readonly",
+                       "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
+                       "--LabApp.expose_app_in_browser=True"],
+               "notebook": ["--JupyterNotebookApp.expose_app_in_browser=True"]}[self.app]
+        return [sys.executable, "-m", "jupyter", self.app, "--no-browser", "--allow-root",
+                "--ServerApp.ip=127.0.0.1", f"--ServerApp.port={self.port}", "--ServerApp.port_retries=0",
+                f"--IdentityProvider.token={self.token}", f"--ServerApp.root_dir={self.root}", *own]
+
+    def ready(self) -> bool:
+        self.api("GET", "/api/status")
+        self.api("GET", "/lab/api/settings")
+        return True
+
+    def api(self, method: str, path: str, body: dict | None = None, timeout: float = 10.0):
+        data = None if body is None else json.dumps(body).encode()
+        request = urllib.request.Request(self.url + path, data=data, method=method,
+                                         headers={"Authorization": f"token {self.token}",
+                                                  "Content-Type": "application/json"})
+        with urllib.request.urlopen(request, timeout=timeout) as response:
+            text = response.read()
+        return json.loads(text) if text else None
+
+    def notebook_url(self, path: str) -> str:
+        if self.app == "lab":
+            return f"{self.url}/lab/tree/{path}?token={self.token}&reset"
+        return f"{self.url}/notebooks/{path}?token={self.token}"
+
+    lab_url = notebook_url  # the name the first tests used
+
+    def kernel_id(self, notebook: str) -> str:
+        for session in self.api("GET", "/api/sessions"):
+            if session.get("path") == notebook and session.get("kernel"):
+                return session["kernel"]["id"]
+        raise LookupError(f"no kernel runs {notebook}")
+
+    def connection_file(self, notebook: str) -> Path:
+        return self.runtime / f"kernel-{self.kernel_id(notebook)}.json"
+
+    def shutdown_kernels(self) -> None:
+        for session in self.api("GET", "/api/sessions"):
+            try:
+                self.api("DELETE", f"/api/sessions/{session['id']}", timeout=20)
+            except (OSError, urllib.error.URLError):
+                pass
+
+    def graceful_stop(self) -> None:
+        self.api("POST", "/api/shutdown", timeout=5)  # also shuts down the kernels
 
 
-class Notebook:
-    """One notebook open in JupyterLab in a Playwright page."""
-
-    def __init__(self, page, server: LabServer, path: str):
-        self.page, self.server, self.path = page, server, path
-
-    def open(self, timeout: float = 90_000) -> float:
-        """Open the notebook by URL and wait for its kernel; returns the seconds it took."""
-        start = time.perf_counter()
-        self.page.goto(self.server.lab_url(self.path))
-        self.page.wait_for_selector("#jp-main-dock-panel", timeout=timeout)
-        self.page.wait_for_selector(".jp-NotebookPanel .jp-Cell", timeout=timeout)
-        self.wait_kernel_idle(timeout)
-        left = self.page.locator(".jp-SideBar.jp-mod-left .lm-TabBar-tab.lm-mod-current")
-        if left.count():
-            left.first.click()  # fold the file browser away, as for a presentation
-        return time.perf_counter() - start
-
-    def wait_kernel_idle(self, timeout: float = 90_000) -> None:
-        """Wait for a started kernel that is idle (before it starts, the page says No Kernel, idle)."""
-        self.page.wait_for_function(
-            """() => {
-                const panel = document.querySelector('.jp-NotebookPanel:not(.lm-mod-hidden)');
-                const name = panel && panel.querySelector('.jp-Toolbar-kernelName');
-                const state = panel && panel.querySelector('.jp-Notebook-ExecutionIndicator');
-                return name && !/No Kernel/.test(name.textContent)
-                       && state && state.getAttribute('data-status') === 'idle';
-            }""", timeout=timeout)
-
-    def run_all(self) -> None:
-        """Run → Run All Cells, from the menu bar."""
-        self.page.click(".lm-MenuBar-itemLabel:text-is('Run')")
-        self.page.click(".lm-Menu-itemLabel:text-is('Run All Cells')")
-
-    def wait_all_run(self, timeout: float = 180_000) -> None:
-        """Wait until no cell is queued or running ([*]) and the kernel is idle."""
-        self.page.wait_for_function(
-            """() => [...document.querySelectorAll('.jp-NotebookPanel:not(.lm-mod-hidden) .jp-InputPrompt')]
-                     .every(p => !p.textContent.includes('*'))""", timeout=timeout)
-        self.wait_kernel_idle(timeout)
-
-    def errors(self) -> list[str]:
-        """The tracebacks shown in the notebook."""
-        return self.page.locator("[data-mime-type='application/vnd.jupyter.error']").all_inner_texts()
-
-    def widget_reprs(self) -> list[str]:
-        """Outputs that show a widget as text (IntSlider(value=…)) instead of drawing it."""
-        texts = self.page.locator(".jp-OutputArea-output[data-mime-type='text/plain']").all_inner_texts()
-        missing = self.page.get_by_text("Error displaying widget").all_inner_texts()
-        return [t[:200] for t in texts if re.search(WIDGET_REPR, t)] + missing
-
-    def kernel(self, code: str, timeout: float = 30.0) -> str:
-        """Run code in this notebook's kernel (for what the page does not show); its stdout."""
-        return self.server.run_in_kernel(self.path, code, timeout)
+#: LabServer is JupyterLab (the name the first tests used).
+LabServer = JupyterServer
 
 
-    def drag_slider(self, slider, fraction: float) -> None:
-        """Drag an ipywidgets slider's handle with the mouse to a fraction of its track."""
-        slider.scroll_into_view_if_needed()
-        handle = slider.locator(".noUi-handle").first.bounding_box()
-        track = slider.locator(".noUi-base").first.bounding_box()
-        y = handle["y"] + handle["height"] / 2
-        self.page.mouse.move(handle["x"] + handle["width"] / 2, y)
-        self.page.mouse.down()
-        self.page.mouse.move(track["x"] + fraction * track["width"], y, steps=8)
-        self.page.mouse.up()
+class VoilaServer(Server):
+    """``python run.py present``'s command: Voilà serving notebooks/present.ipynb alone."""
 
-    def count_changes(self, selector: str, seconds: float) -> int:
-        """How many times the element's content changed in the page during the given seconds."""
-        return self.page.evaluate(
-            """([selector, ms]) => new Promise(resolve => {
-                const target = document.querySelector(selector);
-                if (!target) { resolve(-1); return; }
-                let n = 0;
-                const obs = new MutationObserver(() => { n += 1; });
-                obs.observe(target, {childList: true, subtree: true, characterData: true});
-                setTimeout(() => { obs.disconnect(); resolve(n); }, ms);
-            })""", [selector, int(seconds * 1000)])
+    name = "Voilà"
 
+    def command(self) -> list:
+        run = run_script()
+        return run.command("present", Path(sys.executable),
+                           ["--no-browser", f"--port={self.port}", "--Voila.ip=127.0.0.1",
+                            f"--token={self.token}", "--show_tracebacks=True",
+                            f"--Voila.connection_dir_root={self.runtime}"])
 
-@pytest.fixture
-def open_notebook(page, lab_server):
-    """open_notebook("notebooks/x.ipynb") -> a Notebook open in a fresh tab (not yet run)."""
-    def _open(path: str) -> Notebook:
-        notebook = Notebook(page, lab_server, path)
-        notebook.open_seconds = notebook.open()
-        return notebook
-    return _open
+    def ready(self) -> bool:
+        # Not GET /: that renders the notebook (starts a kernel). The log says when it listens.
+        if "Voilà is running at" not in self.log_text() and "Voila is running at" not in self.log_text():
+            return False
+        with socket.create_connection(("127.0.0.1", self.port), timeout=2):
+            return True
+
+    def page_url(self) -> str:
+        return f"{self.url}/?token={self.token}"
+
+    def connection_file(self, notebook: str = "notebooks/present.ipynb") -> Path:
+        """The kernel of the page (Voilà starts one per page view; the tests open one)."""
+        files = sorted(glob.glob(str(self.runtime / "**" / "kernel-*.json"), recursive=True),
+                       key=os.path.getmtime)
+        if not files:
+            raise LookupError("no Voilà kernel runs (is the page open?)")
+        return Path(files[-1])
 
 
-@pytest.fixture(scope="session")
-def lab_server(tmp_path_factory):
-    server = LabServer(tmp_path_factory.mktemp("jupyterlab"))
+# --- fixtures ---------------------------------------------------------------------------------------
+
+
+def _serving(server: Server, request):
+    """Start ``server``; stop it after the test, printing its log if the test failed."""
     try:
         server.start()
         yield server
     finally:
+        if _failed(request):
+            print(f"\n--- {server.name} log ---\n" + server.log_text()[-3000:])
         server.stop()
+
+
+@pytest.fixture
+def lab_server(tmp_path_factory, request):
+    """A JupyterLab server of this test's own."""
+    yield from _serving(JupyterServer(tmp_path_factory.mktemp("jupyterlab"), "lab"), request)
+
+
+@pytest.fixture
+def notebook_server(tmp_path_factory, request):
+    """A Notebook 7 server of this test's own."""
+    yield from _serving(JupyterServer(tmp_path_factory.mktemp("notebook7"), "notebook"), request)
+
+
+@pytest.fixture
+def voila_server(tmp_path_factory, request):
+    """Voilà serving the presenter page, started as ``python run.py present`` starts it."""
+    yield from _serving(VoilaServer(tmp_path_factory.mktemp("voila")), request)
 
 
 @pytest.fixture(scope="session")
@@ -356,8 +391,13 @@ def chromium(tmp_path_factory):
             context.close()
 
 
+def _failed(request) -> bool:
+    report = getattr(request.node, "rep_call", None)
+    return report is not None and report.failed
+
+
 @pytest.fixture
-def page(chromium, lab_server, request):
+def page(chromium, request):
     """A fresh tab; on failure it saves a screenshot and prints the page's console errors."""
     shot = SCREENSHOTS / f"failed-{request.node.name}.png"
     shot.unlink(missing_ok=True)
@@ -367,18 +407,41 @@ def page(chromium, lab_server, request):
     page.on("console", lambda m: console.append(f"{m.type}: {m.text}") if m.type in ("error", "warning")
             else None)
     page.on("pageerror", lambda e: console.append(f"pageerror: {e}"))
-    yield page
-    failed = getattr(request.node, "rep_call", None) is not None and request.node.rep_call.failed
-    if failed:
-        SCREENSHOTS.mkdir(exist_ok=True)
-        try:
-            page.screenshot(path=str(shot))
-        except Exception as exc:  # the page may be gone; the report matters more
-            console.append(f"(no failure screenshot: {exc})")
-        print("\n--- browser console ---\n" + "\n".join(console[-40:]))
-        print("\n--- JupyterLab log ---\n" + lab_server.log_text()[-3000:])
-    page.close()
-    lab_server.shutdown_kernels()  # the next lesson gets the (two, shared) cores
+    try:
+        yield page
+    finally:
+        if _failed(request):
+            SCREENSHOTS.mkdir(exist_ok=True)
+            try:
+                page.screenshot(path=str(shot))
+            except Exception as exc:  # the page may be gone; the report matters more
+                console.append(f"(no failure screenshot: {exc})")
+            print("\n--- browser console ---\n" + "\n".join(console[-40:]))
+        page.close()
+
+
+@pytest.fixture
+def open_notebook(page, lab_server):
+    """open_notebook("notebooks/x.ipynb") -> a Notebook open in JupyterLab (not yet run)."""
+    from browser_drivers import Notebook
+
+    def _open(path: str) -> Notebook:
+        notebook = Notebook(page, lab_server, path)
+        notebook.open_seconds = notebook.open()
+        return notebook
+    return _open
+
+
+@pytest.fixture
+def open_notebook7(page, notebook_server):
+    """open_notebook7("notebooks/x.ipynb") -> a Notebook open in Notebook 7 (not yet run)."""
+    from browser_drivers import Notebook
+
+    def _open(path: str) -> Notebook:
+        notebook = Notebook(page, notebook_server, path)
+        notebook.open_seconds = notebook.open()
+        return notebook
+    return _open
 
 
 NOTES = pytest.StashKey[list]()

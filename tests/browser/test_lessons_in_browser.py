@@ -1,5 +1,7 @@
 """The lessons in a real browser: JupyterLab driven through Debian's Chromium.
 
+(Notebook 7 and the Voilà presenter page: test_frontends_in_browser.py.)
+
 Headless tests prove the widgets' logic; these prove what a student meets: the widgets
 are drawn as widgets (not as text), a run animates, and clicks and drags reach the kernel
 while it learns. Fixtures (the server, the browser, the Notebook driver) are in conftest.py.
@@ -7,22 +9,19 @@ while it learns. Fixtures (the server, the browser, the Notebook driver) are in 
 The apps' parts are found by their stable CSS classes (``cl-dashboard``, ``cl-counter``,
 ``cl-start`` …, set with ``add_class`` in crawlerlib/ui; tests/ui checks they are there),
 never by their visible texts, so rewording a button or a label does not break these tests.
+The drivers (Notebook, Dashboard, VirtualRobotProcess) are in browser_drivers.py.
 """
 
 from __future__ import annotations
 
 import re
-import signal
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
 import nbformat
 import pytest
+from browser_drivers import Dashboard, VirtualRobotProcess
 
-from crawlerlib.ui.dashboard import TABS
 from crawlerlib.ui.editor import VIEWS
 from crawlerlib.ui.environments import KINDS, SERIAL
 
@@ -100,41 +99,6 @@ LESSONS = {
 }
 
 
-class VirtualRobotProcess:
-    """``python -m crawlerlib.robot.virtual`` on a pty, started by the test; counts the commands it serves."""
-
-    def __init__(self, move_time: float = 0.02):
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "crawlerlib.robot.virtual", "--verbose", "--move-time", str(move_time)],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-        first = self.proc.stdout.readline()
-        match = re.search(r" on (\S+)", first)
-        if not match:
-            self.stop()
-            raise RuntimeError(f"the virtual robot did not start: {first!r}")
-        self.url = match.group(1)
-        self.lines: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip())
-
-    @property
-    def walks(self) -> int:
-        """The WALK commands it has answered (one per step learned on it)."""
-        return sum(1 for line in self.lines if line.startswith("WALK"))
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-
-
 @pytest.fixture
 def virtual_robot():
     robot = VirtualRobotProcess()
@@ -142,56 +106,6 @@ def virtual_robot():
         yield robot
     finally:
         robot.stop()
-
-
-class Dashboard:
-    """The LearningDashboard of a lesson, as the page shows it (its parts found by their ``cl-`` classes)."""
-
-    def __init__(self, nb):
-        self.nb, self.page = nb, nb.page
-        self.root = self.page.locator(".jp-OutputArea-output .cl-dashboard").last
-        self.counter = self.root.locator(".cl-counter")
-        self.status = self.root.locator(".cl-status")
-        self.robot = self.root.locator(".cl-robot")
-
-    def part(self, name: str):
-        """The widget with class ``cl-<name>``: ``part("start")`` is the Start button."""
-        return self.root.locator(f".cl-{name}")
-
-    def tab(self, title: str) -> None:
-        self.part("tabs").locator(".lm-TabBar-tab").nth(TABS.index(title)).click()
-
-    def steps(self) -> int:
-        return int(re.search(r"step (\d+)", self.counter.inner_text()).group(1))
-
-    def drawing(self) -> str:
-        return self.robot.inner_html()
-
-    def wait_steps(self, more_than: int, timeout: float = 20_000) -> int:
-        self.page.wait_for_function(
-            """([el, n]) => Number((el.textContent.match(/step (\\d+)/) || [0, -1])[1]) > n""",
-            arg=[self.counter.element_handle(), more_than], timeout=timeout)
-        return self.steps()
-
-    def wait_text(self, part, pattern, timeout: float = 30_000) -> None:
-        """Wait until a part (a locator) shows text matching ``pattern`` (a string or regex)."""
-        part.filter(has_text=pattern).wait_for(timeout=timeout)
-
-    def kernel(self, expression: str) -> str:
-        return self.nb.kernel(f"print({expression})").strip()
-
-    def set_policy(self, name: str) -> None:
-        self.tab("Policy")
-        self.part("policy").locator("select").select_option(name)
-        self.page.wait_for_function("el => !el.disabled",
-                                    arg=self.part("epsilon").locator(".noUi-handle").element_handle())
-
-    def learning_on(self) -> None:
-        """Switch learning on if it is off (the toggle is ``mod-active`` while on)."""
-        toggle = self.part("learning")
-        if "mod-active" not in (toggle.get_attribute("class") or "").split():
-            toggle.click()
-            self.root.locator(".cl-learning.mod-active").wait_for()
 
 
 def _open_lesson(open_notebook, path: str, frame: str = ".cl-robot svg .wheel"):
@@ -211,25 +125,13 @@ def _open_lesson(open_notebook, path: str, frame: str = ".cl-robot svg .wheel"):
 
 def _check_human_trainer(dash: Dashboard) -> None:
     """A move button moves the robot exactly one cell (and one step)."""
-    dash.part("pause").click()
-    # The status line says so once the runner has stopped (the click is a message to the kernel).
-    dash.wait_text(dash.status, re.compile(r"paused after step \d+"))
-    if dash.kernel("dashboard.experiment.step_in_episode") == "0":
-        # At an episode's end the next move starts a new episode in the start cell, not in
-        # the cell drawn: take one step first, so the robot is where the picture shows it.
-        before = dash.steps()
-        dash.part("step").click()
-        dash.wait_steps(before)
+    dash.pause()
     dash.tab("Human trainer")
-    state = int(dash.kernel("dashboard.env.state"))
-    moves = dash.kernel("[cl.Action(a).name for a in dashboard.env.valid_actions(dashboard.env.state)]")
-    move = re.findall(r"'(\w+)'", moves)[0]
-    expected = int(dash.kernel(f"dashboard.env.successor[{state}, cl.Action.{move}]"))
+    state, move, expected = dash.valid_move()
     before, drawing = dash.steps(), dash.drawing()
     dash.part(f"move-{move.lower()}").click()
     assert dash.wait_steps(before) == before + 1
-    dash.page.wait_for_function("([el, old]) => el.innerHTML !== old",
-                                arg=[dash.robot.element_handle(), drawing])
+    dash.wait_drawing_changes(drawing)
     after = int(dash.kernel("dashboard.env.state"))
     cols = int(dash.kernel("dashboard.env.cols"))
     assert after == expected, f"{move} from state {state} should reach {expected}, reached {after}"
@@ -267,11 +169,7 @@ def _check_start_and_epsilon(dash: Dashboard, lesson: str, note) -> None:
     dash.nb.drag_slider(slider, target)
     shown = float(slider.locator(".widget-readout").inner_text())
     assert abs(shown - target) < 0.05
-    deadline = time.monotonic() + 10
-    while (epsilon := float(dash.kernel("dashboard.policy.epsilon"))) != pytest.approx(shown):
-        if time.monotonic() > deadline:
-            break
-        time.sleep(0.2)  # the slider's message is on its way
+    epsilon = float(dash.wait_kernel("dashboard.policy.epsilon", repr(shown)))
     assert epsilon == pytest.approx(shown), "the ε slider did not change the running policy's ε"
     assert dash.kernel("dashboard.running") == "True", "moving ε stopped the run"
     now = dash.steps()
@@ -356,7 +254,7 @@ def test_reward_editor_in_browser(open_notebook, note):
     editor.scroll_into_view_if_needed()
     picture = editor.locator(".cl-grid-picture")
     drawn = picture.inner_html()
-    editor.locator(".cl-pick-B2").click()
+    picture.locator('g[data-cell="B2"] rect').first.click()  # a click on the drawn cell picks it
     nb.page.wait_for_function("el => el.value === 'B2'",
                               arg=editor.locator(".cl-cell select").element_handle())
     right = editor.locator(".cl-reward-right input")
