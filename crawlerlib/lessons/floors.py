@@ -31,6 +31,7 @@ class FloorRuns:
         floors: the worlds in the order the robot walked on them.
         steps_per_floor: how many steps each floor lasted.
         alpha, epsilon: ``(runs,)`` each run's settings.
+        epsilons: ``(runs, S)`` each run's ε per state at the end (VDBE; else the constant ε).
     """
 
     rewards: np.ndarray
@@ -40,6 +41,7 @@ class FloorRuns:
     steps_per_floor: int
     alpha: np.ndarray
     epsilon: np.ndarray
+    epsilons: np.ndarray
 
     def mean_reward(self, alpha: float | None = None, epsilon: float | None = None) -> float:
         """The mean online reward of the runs with these settings (default: all runs)."""
@@ -66,7 +68,8 @@ class FloorRuns:
 
 def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
                     gamma: float = 0.9, epsilon=0.1, noise: float = 0.0,
-                    seeds: int = 20, Q0=None, start=None) -> FloorRuns:
+                    seeds: int = 20, Q0=None, start=None, initial: float = 0.0,
+                    sigma: float | None = None) -> FloorRuns:
     """Q-learning runs that walk on each of ``floors`` in turn, ``steps_per_floor`` steps each.
 
     Args:
@@ -79,8 +82,12 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
         noise: the reward noise σ in ticks.
         seeds: the number of runs per setting.
         Q0: the table every run starts from (e.g. values planned for the first floor),
-            default all zeros.
+            default ``initial`` everywhere.
         start: the start cell (default: the first floor's start).
+        initial: the starting value of every entry when there is no ``Q0``.
+        sigma: explore by VDBE (:class:`crawlerlib.VDBE`) with this σ instead of a
+            constant ε: every state's ε starts at ``epsilon`` and follows the value
+            changes there, with δ = 1/4.
     """
     worlds = [as_gridworld(f) for f in floors]
     if not worlds:
@@ -100,7 +107,9 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
     valid = worlds[0].valid
     successor = worlds[0].successor
     n_states = valid.shape[0]
-    Q = np.zeros((runs, n_states, 4))
+    Q = np.full((runs, n_states, 4), float(check_number("initial", initial)))
+    vdbe = None if sigma is None else check_number("sigma", sigma, 0.0, low_open=True)
+    eps_state = np.repeat(epsilon[:, None], n_states, axis=1)
     if Q0 is not None:
         table = np.asarray(getattr(Q0, "values", Q0), dtype=float)
         if table.shape != (n_states, 4):
@@ -118,17 +127,21 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
             mask = valid[state]
             values = np.where(mask, Q[index, state], -np.inf)
             best = values == values.max(axis=1, keepdims=True)
-            explore = rng.random(runs) < epsilon
+            explore = rng.random(runs) < (epsilon if vdbe is None else eps_state[index, state])
             pool = np.where(explore[:, None], mask, best)
             noise_draw = rng.random((runs, 4)) * pool
             action = noise_draw.argmax(axis=1)                  # uniform among the pool
             reward = table[state, action] + noise * rng.standard_normal(runs)
             nxt = successor[state, action]
             target = reward + gamma * np.where(valid[nxt], Q[index, nxt], -np.inf).max(axis=1)
-            Q[index, state, action] += alpha * (target - Q[index, state, action])  # α per run
+            change = alpha * (target - Q[index, state, action])                   # α per run
+            Q[index, state, action] += change
+            if vdbe is not None:
+                pull = np.tanh(np.abs(change) / (2 * vdbe))   # = (1 − e^(−|Δ|/σ)) / (1 + e^(−|Δ|/σ))
+                eps_state[index, state] = 0.25 * pull + 0.75 * eps_state[index, state]
             rewards[:, f * steps_per_floor + t] = reward
             state = nxt
-    return FloorRuns(rewards, Q, state, worlds, steps_per_floor, alpha, epsilon)
+    return FloorRuns(rewards, Q, state, worlds, steps_per_floor, alpha, epsilon, eps_state)
 
 
 def floor_table(runs: FloorRuns, *, block: int = 500, frozen=None, best: float | None = None) -> str:

@@ -88,3 +88,18 @@ def test_stub_and_nonsense(capsys):
     assert "not done yet" in capsys.readouterr().out
     assert not floor_check.check_floor_settings(0.0, 0.1)
     assert "never learns" in capsys.readouterr().out
+
+
+def test_its_vdbe_is_the_library_s_vdbe():
+    """Where every cell has one possible move, exploring changes nothing: ε(s) must match cl.VDBE."""
+    world = cl.GridWorld(1, 2, max_steps=None)
+    world.set_reward("A0", "RIGHT", -1.0)
+    world.set_reward("B0", "LEFT", 3.0)
+    runs = changing_floors([world], steps_per_floor=30, alpha=0.5, gamma=0.9, epsilon=1.0, sigma=0.7, seeds=2)
+    Q = cl.QTable(world)
+    vdbe = cl.VDBE(Q, sigma=0.7, epsilon=1.0, seed=0)
+    agent = cl.Agent(vdbe)
+    agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
+    agent.add_observer(vdbe)
+    cl.Experiment(agent, world, steps=30, seed=0).run()
+    assert np.allclose(runs.epsilons, vdbe.epsilons) and np.allclose(runs.Q[0], Q.values)
