@@ -94,11 +94,16 @@ def open_regular(path: str | os.PathLike, limit: int):
 
 def read_limited(path: str | os.PathLike, limit: int = MAX_TEXT_BYTES) -> bytes:
     """The bytes of the regular file ``path``, at most ``limit`` of them (see :func:`open_regular`)."""
+    chunks, total = [], 0
     with open_regular(path, limit) as handle:
-        data = handle.read(limit + 1)
-    if len(data) > limit:  # it grew while we read
-        raise FileProblem(f"it is more than {limit:,} bytes; files of this kind are at most {limit:,} bytes")
-    return data
+        # In chunks, not read(limit): that would reserve the whole limit for a small file.
+        while chunk := handle.read(min(2**20, limit + 1 - total)):
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:  # it grew while we read
+                raise FileProblem(f"it is more than {limit:,} bytes; files of this kind are at most "
+                                  f"{limit:,} bytes")
+    return b"".join(chunks)
 
 
 # --- strict JSON --------------------------------------------------------------------------

@@ -225,7 +225,8 @@ class ModelBasedLearner:
         learner.terminal = arrays["terminal"].astype(bool)
         before = Q.values.copy()
         try:
-            learner.plan()
+            with np.errstate(over="ignore", invalid="ignore"):  # we check the outcome below
+                learner.plan()
             finite = bool(np.isfinite(Q.values).all())
         except ValueError:
             finite = False
