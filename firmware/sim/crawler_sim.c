@@ -268,6 +268,19 @@ static void poll_stdin(void)
         used = 0;
 }
 
+/* The switch and the encoder drive their pins; simavr lets the firmware's pull-ups (set
+ * when it starts) override that, so drive them again once the firmware is up. */
+static int invert;
+
+static avr_cycle_count_t drive_inputs(avr_t *a, avr_cycle_count_t when, void *param)
+{
+    (void)when;
+    (void)param;
+    avr_raise_irq(avr_io_getirq(a, AVR_IOCTL_IOPORT_GETIRQ('D'), 4), invert ? 0 : 1);
+    set_encoder_pins();
+    return 0;
+}
+
 /* Sleeping firmware skips ahead to its next event; the main loop keeps the pace. */
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
@@ -279,7 +292,6 @@ int main(int argc, char **argv)
 {
     const char *elf = NULL, *table_path = NULL, *link_path = NULL, *log_path = NULL;
     double speed = 1;
-    int invert = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--table") && i + 1 < argc) table_path = argv[++i];
         else if (!strcmp(argv[i], "--link") && i + 1 < argc) link_path = argv[++i];
@@ -333,8 +345,8 @@ int main(int argc, char **argv)
                             servo_pin_changed, (void *)(intptr_t)9);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 2),
                             servo_pin_changed, (void *)(intptr_t)10);
-    set_encoder_pins();
-    avr_raise_irq(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 4), invert ? 0 : 1);
+    drive_inputs(avr, 0, NULL);
+    avr_cycle_timer_register_usec(avr, 5000, drive_inputs, NULL);
     width_us[9] = width_us[10] = 1000;
     printf("ready %s %s\n", pty.pty.slavename, link_path);
 

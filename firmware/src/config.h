@@ -11,8 +11,9 @@
 #define FRAME_US 20000UL
 #endif
 
-/* A move sweeps the servo over this many frames (smoothly, one step a frame), then the
- * firmware waits SETTLE_FRAMES more frames so the body rolls out before it reads the encoder. */
+/* A move sweeps the servo over this many frames (smoothly, one step a frame); the firmware
+ * waits for the last of them to be sent, then SETTLE_FRAMES more frames so the body rolls
+ * out before it reads the encoder. A walk takes (MOVE_FRAMES + 1 + SETTLE_FRAMES) frames. */
 #ifndef MOVE_FRAMES
 #define MOVE_FRAMES 5
 #endif

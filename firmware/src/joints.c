@@ -73,7 +73,8 @@ uint8_t joints_x(void) { return x; }
 uint8_t joints_y(void) { return y; }
 
 /* Sweep both joints from pulse widths (ax, ay) to (bx, by) in MOVE_FRAMES frames, one step
- * a frame, then wait until the last width has been sent and SETTLE_FRAMES more frames. */
+ * a frame; then wait for the frame that carries the last width to be over (the servo has
+ * its final command), and SETTLE_FRAMES more frames while the body rolls out. */
 static void sweep(uint16_t ax, uint16_t ay, uint16_t bx, uint16_t by)
 {
     PORTB |= _BV(LED_BIT);
@@ -82,7 +83,7 @@ static void sweep(uint16_t ax, uint16_t ay, uint16_t bx, uint16_t by)
         servo_set(setup.x.pin, (uint16_t)(ax + ((int32_t)bx - ax) * i / MOVE_FRAMES));
         servo_set(setup.y.pin, (uint16_t)(ay + ((int32_t)by - ay) * i / MOVE_FRAMES));
     }
-    for (uint8_t i = 0; i < 1 + SETTLE_FRAMES; i++)
+    for (uint8_t i = 0; i < 2 + SETTLE_FRAMES; i++)
         servo_wait_frame();
     PORTB &= (uint8_t)~_BV(LED_BIT);
 }
