@@ -41,6 +41,7 @@ from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor, check_q_table
 from crawlerlib.ui.environments import (
     BAUDRATES,
+    FITTED,
     GROUNDS,
     KINDS,
     SERIAL,
@@ -56,7 +57,9 @@ from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.labels import parse_cell
 
-POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer")
+POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer", "VDBE")
+#: Policies that also watch the steps (an observer of the agent as well as its policy).
+WATCHING = ("VDBE",)
 ALGORITHMS = ("Q-learning", "SARSA", "Q(λ)", "SARSA(λ)", "Model-based")
 WITH_LAMBDA = ("Q(λ)", "SARSA(λ)")
 #: The γ slider's stops: round values (a continuous slider lands on 0.504), and the far-sighted end.
@@ -64,6 +67,9 @@ GAMMAS = tuple(round(0.05 * i, 2) for i in range(20)) + (0.97, 0.98, 0.99, 0.995
 #: The sliders' ranges; the constructor refuses a start value outside them (a slider would clamp it).
 RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
           "temperature": (0.01, 100.0), "lam": (0.0, 1.0)}
+#: VDBE's σ to start with (Tokic 2010; the Teachingbox's default): a change of Q of about
+#: σ ticks counts as "still learning".
+VDBE_SIGMA = 1.0
 #: Steps per second the speed slider offers; 0 means as fast as possible.
 SPEEDS = (("1", 1), ("2", 2), ("5", 5), ("10", 10), ("20", 20), ("50", 50), ("100", 100),
           ("1000", 1000), ("max", 0))
@@ -212,10 +218,13 @@ class LearningDashboard:
             "Softmax": Softmax(self.Q, temperature, seed=None if seed is None else seed + 1),
             "Greedy": Greedy(self.Q, seed=None if seed is None else seed + 2),
             "Human trainer": HumanTrainer(self.Q, seed=None if seed is None else seed + 3),
+            "VDBE": self._new_vdbe(VDBE_SIGMA),
         }
         self.learner = make_learner(algorithm, self.Q, alpha=alpha, gamma=gamma, lam=lam)
         self.agent = Agent(self.policies[policy])
         self.agent.add_observer(self.learner)
+        if policy in WATCHING:
+            self.agent.add_observer(self.policies[policy])
         self.rewards: deque = deque(maxlen=2000)
         self.demonstration: History | None = None
         self._recording = False
@@ -225,6 +234,8 @@ class LearningDashboard:
         self._fresh = True  # nothing stepped since the start, a Reset or a switch of environment
         self._syncing = False
         self._message = ""  # the last event's line (HTML), shown after the state in the status line
+        self.fit = None  # the last Fit simulator result (cl.fit_crawler's FitResult)
+        self._robot_measured = None  # (table, counts) of the last robot used
         self._rate = (time.monotonic(), 0, None)  # (time, steps, steps per second) for the read-out
         self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True,
                                    editing=False, zoom=self.font_scale)
@@ -235,6 +246,12 @@ class LearningDashboard:
         LearningDashboard._instances[name] = weakref.ref(self)
         self._closed = False
         self.redraw()
+
+    def _new_vdbe(self, sigma: float):
+        """A VDBE policy with every state's ε back at its start (after a Reset)."""
+        from crawlerlib.learning.vdbe import VDBE
+
+        return VDBE(self.Q, sigma=sigma, seed=None if self.seed is None else self.seed + 4)
 
     @classmethod
     def _close_previous(cls, name: str) -> None:
@@ -289,6 +306,10 @@ class LearningDashboard:
                                                         **slider)
         self.decay_steps_slider = widgets.IntSlider(value=1000, min=10, max=10_000, step=10,
                                                     description="decay steps", **slider)
+        self.sigma_slider = widgets.FloatLogSlider(value=VDBE_SIGMA, base=10, min=-1, max=2, step=0.05,
+                                                   description="VDBE σ", readout_format=".2f",
+                                                   tooltip="how large a change of Q counts as still "
+                                                           "learning (ticks)", **slider)
         self.temperature_slider = widgets.FloatLogSlider(value=temperature, base=10, min=-2, max=2,
                                                          step=0.05, description="temperature",
                                                          readout_format=".2f", **slider)
@@ -341,6 +362,11 @@ class LearningDashboard:
                                          style={"description_width": "90px"})
         self.save_q_button = widgets.Button(description="Save Q", icon="save")
         self.load_q_button = widgets.Button(description="Load Q", icon="folder-open")
+        self.fit_button = widgets.Button(
+            description="Fit simulator", icon="magic", layout=widgets.Layout(width="150px"),
+            tooltip="fit the simulator's physics to the rewards measured on the robot; the result "
+                    "is offered in the Environment tab as 'Fitted simulation'")
+        self.fit_status = widgets.HTML("measure on a robot (Environment tab), then fit the simulator to it")
         # Views
         self.robot_view = widgets.HTML()
         self.key_area = KeyArea([self.robot_view], self._on_key)
@@ -357,7 +383,7 @@ class LearningDashboard:
 
         tabs = widgets.Tab(children=[
             box([self.policy_dropdown, self.epsilon_slider, self.decay_dropdown,
-                 self.decay_rate_slider, self.decay_steps_slider, self.temperature_slider,
+                 self.decay_rate_slider, self.decay_steps_slider, self.temperature_slider, self.sigma_slider,
                  self.evaluate_button]),
             box([self.algorithm_dropdown, self.alpha_slider, self.gamma_slider, self.lambda_slider,
                  self.initial_field, self.episode_steps if compact else None]),
@@ -373,7 +399,8 @@ class LearningDashboard:
                           self.serial_row,
                           widgets.HBox([self.connect_button, self.disconnect_button]),
                           self.environment_status]),
-            widgets.VBox([self.q_path_field, widgets.HBox([self.save_q_button, self.load_q_button])]),
+            widgets.VBox([self.q_path_field, widgets.HBox([self.save_q_button, self.load_q_button]),
+                          self.fit_button, self.fit_status]),
         ])
         for i, title in enumerate(TABS):
             tabs.set_title(i, title)
@@ -416,6 +443,7 @@ class LearningDashboard:
                  "cl-learning": self.learning_toggle, "cl-speed": self.speed_slider,
                  "cl-episode-steps": self.episode_steps, "cl-policy": self.policy_dropdown,
                  "cl-epsilon": self.epsilon_slider, "cl-temperature": self.temperature_slider,
+                 "cl-vdbe-sigma": self.sigma_slider,
                  "cl-evaluate": self.evaluate_button, "cl-algorithm": self.algorithm_dropdown,
                  "cl-alpha": self.alpha_slider, "cl-gamma": self.gamma_slider,
                  "cl-lambda": self.lambda_slider, "cl-initial": self.initial_field,
@@ -426,7 +454,8 @@ class LearningDashboard:
                  "cl-disconnect": self.disconnect_button, "cl-environment-status": self.environment_status,
                  "cl-surface": self.surface_buttons, "cl-serial-settings": self.serial_row,
                  "cl-q-file": self.q_path_field, "cl-save-q": self.save_q_button,
-                 "cl-load-q": self.load_q_button}
+                 "cl-load-q": self.load_q_button, "cl-fit-sim": self.fit_button,
+                 "cl-fit-status": self.fit_status}
         named.update({f"cl-move-{action.name.lower()}": button
                       for action, button in self.move_buttons.items()})
         for name, widget in named.items():
@@ -449,6 +478,7 @@ class LearningDashboard:
         self.decay_steps_slider.observe(
             lambda c: self._guard(self._set_policy_value, "decay_steps", c["new"]), "value")
         self.temperature_slider.observe(lambda c: self._guard(self._set_temperature, c["new"]), "value")
+        self.sigma_slider.observe(lambda c: self._guard(self._set_sigma, c["new"]), "value")
         self.evaluate_button.on_click(lambda _: self.evaluate_greedily())
         self.algorithm_dropdown.observe(lambda c: self._guard(self.set_algorithm, c["new"]), "value")
         for name, widget in (("alpha", self.alpha_slider), ("gamma", self.gamma_slider),
@@ -470,6 +500,7 @@ class LearningDashboard:
         self.initial_field.observe(lambda c: self._guard(self.set_initial, c["new"]), "value")
         self.save_q_button.on_click(lambda _: self._guard(self.save_q, self.q_path_field.value))
         self.load_q_button.on_click(lambda _: self._guard(self.load_q, self.q_path_field.value))
+        self.fit_button.on_click(lambda _: self._guard(self.fit_simulator, wait=False))
 
     def _update_enabled(self) -> None:
         """Grey out the sliders that do nothing with the current policy and algorithm."""
@@ -479,6 +510,7 @@ class LearningDashboard:
         for widget in epsilon_widgets:
             widget.disabled = policy != "ε-greedy"
         self.temperature_slider.disabled = policy != "Softmax"
+        self.sigma_slider.disabled = policy != "VDBE"
         self.alpha_slider.disabled = algorithm == "Model-based"
         self.lambda_slider.disabled = algorithm not in WITH_LAMBDA
         serial = self.environment_buttons.value == SERIAL
@@ -641,9 +673,12 @@ class LearningDashboard:
             for policy in self.policies.values():
                 if isinstance(policy, HumanTrainer):
                     policy.clear()
-            eps = self.policies["ε-greedy"]
-            eps.epsilon = self.epsilon_slider.value
-            eps.decay = eps.decay  # restart a linear decay from the slider's ε
+            self.policies["ε-greedy"].restart_decay(self.epsilon_slider.value)
+            vdbe = self._new_vdbe(self.sigma_slider.value)  # every state's ε back at its start
+            in_use = self.agent.policy is self.policies["VDBE"]
+            self.policies["VDBE"] = vdbe
+            if in_use:
+                self._use_policy(vdbe)
             self._replace_learner(self.algorithm_dropdown.value)
             self.experiment = self._new_experiment(self.environments.env, self.episode_steps.value)
             self.rewards.clear()
@@ -677,16 +712,27 @@ class LearningDashboard:
         if name not in self.policies:
             raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {name!r}")
         with self.lock:
-            self.agent.policy = self.policies[name]
-            self.agent.forget_next_action()  # the new policy chooses the next action itself
+            self._use_policy(self.policies[name])
         self._sync(self.policy_dropdown, name)
         self._update_enabled()
         self.redraw()
 
+    def _use_policy(self, policy) -> None:
+        """Act with ``policy`` (under the lock); a policy that watches the steps (VDBE) is an
+        observer only while it is in use."""
+        old = self.agent.policy
+        if old in self.agent.observers:
+            self.agent.remove_observer(old)
+        self.agent.policy = policy
+        if policy is self.policies["VDBE"]:
+            self.agent.add_observer(policy)
+        self.agent.forget_next_action()  # the new policy chooses the next action itself
+
+    def _set_sigma(self, value: float) -> None:
+        self.policies["VDBE"].sigma = value
+
     def _set_epsilon(self, value: float) -> None:
-        policy = self.policies["ε-greedy"]
-        policy.epsilon = value
-        policy.decay = policy.decay  # a linear decay starts again from the new ε
+        self.policies["ε-greedy"].restart_decay(value)  # a linear decay starts again from the new ε
 
     def _set_policy_value(self, name: str, value) -> None:
         setattr(self.policies["ε-greedy"], name, value)
@@ -828,6 +874,7 @@ class LearningDashboard:
         self.environment_status.value = f"switching to {svg.escape(kind)} …"
         try:
             with self.lock:
+                self._remember_robot()
                 env = self.environments.use(kind, port=port, baudrate=baudrate)
                 if (env.rows, env.cols) != (self.Q.rows, self.Q.cols):
                     self.environments.disconnect()
@@ -859,6 +906,8 @@ class LearningDashboard:
             return f"now in the virtual robot on {place}"
         if kind == SERIAL:
             return f"now in the serial robot on {place} at {baudrate} baud"
+        if kind == FITTED:
+            return "now in the simulation fitted to the robot"
         return f"now in the simulation: {self.env!r}"
 
     def set_surface(self, surface: str) -> None:
@@ -873,6 +922,85 @@ class LearningDashboard:
     @property
     def env(self):
         return self.experiment.env
+
+    # --- fitting the simulator to the robot -------------------------------------------------
+
+    def _remember_robot(self) -> None:
+        """Keep what the robot in use has measured (for Fit simulator after switching away)."""
+        data = _measurements(self.env)
+        if data is not None and data[1].sum() > 0:
+            self._robot_measured = data
+
+    def robot_measurements(self):
+        """``(table, counts)`` measured on the robot in use (or the last one used): the mean
+        reward of every move ``(rows, cols, 4)``, NaN where never tried, and how often each
+        move was tried; ``None`` if no robot has measured anything yet."""
+        with self.lock:
+            data = _measurements(self.env)
+        if data is not None and data[1].sum() > 0:
+            return data
+        return self._robot_measured
+
+    def fit_simulator(self, *, wait: bool = True, seed: int | None = None):
+        """Fit the simulator to the robot's measured table (``cl.fit_crawler``), and offer it in
+        the Environment tab as "Fitted simulation".
+
+        Args:
+            wait: fit in this thread and return the result (notebooks, tests); ``False``
+                fits in the background (the button: a fit can take a minute) and returns ``None``.
+            seed: the search's seed (default: the dashboard's seed, or 0).
+
+        Returns:
+            The :class:`~crawlerlib.worlds.fitting.FitResult` (with ``wait``).
+        """
+        data = self.robot_measurements()
+        if data is None:
+            raise ValueError("nothing measured on a robot yet: choose the Virtual robot or the Serial "
+                             "robot in the Environment tab, let it move (Start, or the human "
+                             "trainer's keys), then press Fit simulator")
+        table, counts = data
+        seed = (self.seed or 0) if seed is None else seed
+        tried = int((counts > 0).sum())
+        self.fit_status.value = svg.escape(f"fitting the simulator to {tried} measured moves … "
+                                           "(this can take a minute)")
+        self.fit_button.disabled = True
+
+        def fit():
+            from crawlerlib.worlds.fitting import fit_crawler
+
+            try:
+                result = fit_crawler(table, counts=counts, seed=seed)
+                self._offer_fit(result)
+                return result
+            except Exception as error:
+                self.fit_status.value = svg.error_html(f"{type(error).__name__}: {error}")
+                raise
+            finally:
+                self.fit_button.disabled = False
+
+        if wait:
+            return fit()
+        threading.Thread(target=lambda: self._guard(fit), name="crawlerlib-fit", daemon=True).start()
+        return None
+
+    def _offer_fit(self, result) -> None:
+        """Make a fit's simulator a choice of the Environment tab."""
+        with self.lock:
+            self.fit = result
+            self.environments.fitted = result.sim
+        options = KINDS + (FITTED,)
+        if tuple(self.environment_buttons.options) != options:
+            current = self.environment_buttons.value
+            self._syncing = True
+            try:
+                self.environment_buttons.options = options
+                self.environment_buttons.value = current
+            finally:
+                self._syncing = False
+        summary = getattr(result, "_repr_html_", None)
+        self.fit_status.value = (summary() if summary is not None else svg.escape(str(result))) + (
+            "<br>Choose <b>Fitted simulation</b> in the Environment tab to learn in it.")
+        self._say("the simulator is fitted to the robot: 'Fitted simulation' in the Environment tab")
 
     def save_q(self, path) -> None:
         """Save the Q-table (``.npz``)."""
@@ -947,9 +1075,25 @@ class LearningDashboard:
         policy = self.agent.policy
         speed = f" · {rate:.0f} steps/s" if running and rate is not None else ""
         epsilon = f" · ε now {policy.epsilon:.3f}" if isinstance(policy, EpsilonGreedy) else ""
+        if policy is self.policies["VDBE"]:
+            epsilon = (f" · ε here {policy.epsilon_of(self.env.state):.2f}, "
+                       f"mean {float(policy.epsilons.mean()):.2f}")
         waiting = (f" · {policy.waiting} moves queued" if isinstance(policy, HumanTrainer) else "")
         return (f"<b>step {experiment.total_steps}</b> · episode {experiment.episode + 1}, "
                 f"step {experiment.step_in_episode}{speed}{epsilon}{waiting}")
+
+
+def _measurements(env):
+    """``(table (rows, cols, 4) with NaN where never tried, counts)`` of a robot, else ``None``."""
+    counts = getattr(env, "move_counts", None)
+    sums = getattr(env, "reward_sums", None)
+    if counts is None or sums is None:
+        return None
+    counts = np.array(counts, dtype=np.int64).reshape(env.rows, env.cols, len(Action))
+    sums = np.asarray(sums, dtype=float).reshape(env.rows, env.cols, len(Action))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        table = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+    return table, counts
 
 
 def _next_cell(env, fresh: bool) -> int:

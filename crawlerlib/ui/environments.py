@@ -21,6 +21,8 @@ from crawlerlib.worlds.crawler_physics import SURFACES, joint_angles, joint_path
 
 SIMULATION, VIRTUAL, SERIAL = "Simulation", "Virtual robot", "Serial robot"
 KINDS = (SIMULATION, VIRTUAL, SERIAL)
+#: The simulator fitted to what a robot measured (offered once there is one).
+FITTED = "Fitted simulation"
 BAUDRATES = (9600, 19200, 38400, 57600, 115200)
 #: The grounds the Surface control offers (the simulator's and the virtual robot's).
 GROUNDS = ("tar", "grass")
@@ -92,18 +94,10 @@ class Environments:
         self.kind = SIMULATION
         self.env = simulation
         self.virtual = None  # the VirtualRobot while one runs
+        self.fitted = None  # a CrawlerSim fitted to a robot (cl.fit_crawler), once there is one
         self.surface = getattr(simulation, "surface", "tar")
         if self.surface not in GROUNDS:
             self.surface = "tar"
-
-    def set_simulation(self, simulation) -> None:
-        """Use another simulation (e.g. a simulator fitted to the robot) from now on."""
-        in_simulation = self.env is self.simulation
-        self.simulation = simulation
-        if in_simulation:
-            self.env = simulation
-        if self.has_surface(simulation):
-            simulation.set_surface(self.surface)
 
     @staticmethod
     def has_surface(env) -> bool:
@@ -128,9 +122,10 @@ class Environments:
             raise ValueError(f"surface must be one of {', '.join(GROUNDS)}, got {surface!r}")
         body = self.surface_body()
         if body is None:
+            reasons = {SERIAL: ": move the real robot to another ground instead",
+                       FITTED: ": it is on the ground fitted to the robot"}
             raise ValueError(f"the {self.kind.lower()} has no surface to switch"
-                             + (": move the real robot to another ground instead"
-                                if self.kind == SERIAL else ""))
+                             + reasons.get(self.kind, ""))
         body.set_surface(surface)
         self.surface = surface
 
@@ -156,6 +151,12 @@ class Environments:
             self.kind = VIRTUAL
             if self.has_surface(self.virtual.world):
                 self.virtual.world.set_surface(self.surface)
+        elif kind == FITTED:
+            if self.fitted is None:
+                raise ValueError("there is no fitted simulation yet: measure on a robot, then press "
+                                 "Fit simulator in the Files tab")
+            self.disconnect()
+            self.env, self.kind = self.fitted, FITTED
         elif kind == SERIAL:
             if not port:
                 raise ValueError("choose the robot's serial port first (e.g. /dev/ttyUSB0 or COM3)")
@@ -163,14 +164,15 @@ class Environments:
             self.disconnect()
             self.env, self.kind = robot, SERIAL
         else:
-            raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+            raise ValueError(f"kind must be one of {', '.join(KINDS + (FITTED,))}, got {kind!r}")
         return self.env
 
     def disconnect(self):
         """Close the robot connection (if any) and go back to the simulation."""
         if self.env is not self.simulation:
             try:
-                self.env.close()
+                if self.kind in (VIRTUAL, SERIAL):
+                    self.env.close()
             finally:
                 self.env, self.kind = self.simulation, SIMULATION
         if self.virtual is not None:
@@ -184,7 +186,7 @@ class Environments:
     @property
     def connected(self) -> bool:
         """A robot (virtual or serial) is in use."""
-        return self.env is not self.simulation
+        return self.kind in (VIRTUAL, SERIAL)
 
     def model_world(self):
         """The reward table to compare gaits on: the simulation's expected rewards, or

@@ -24,7 +24,9 @@ def check(d: LearningDashboard) -> None:
     assert d.learner.Q is Q
     assert all(policy.values is Q for policy in d.policies.values())
     assert d.agent.policy in d.policies.values()
-    assert d.agent.observers in ([], [d.learner])
+    vdbe = d.policies["VDBE"]
+    assert [o for o in d.agent.observers if o is not vdbe] in ([], [d.learner])
+    assert (vdbe in d.agent.observers) == (d.agent.policy is vdbe)  # VDBE watches only while in use
     assert Q.values.shape == (25, 4) and np.all(np.isfinite(Q.values))
     assert np.all(Q.values[~Q.valid] == Q.initial), "a move that is not possible was learned"
     assert d.runner.error is None, repr(d.runner.error)

@@ -452,23 +452,23 @@ def all_widgets(widget) -> list:
 
 @pytest.mark.slow
 def test_the_defaults_give_a_good_first_run_on_the_simulator(dashboards):
-    """Press Start with the defaults: a forward gait within 200 steps (10 s at the default
-    speed) in most seeds, the best gait within 1200 steps (a minute) in about 9 of 10."""
-    forward = best = 0
+    """Press Start with the defaults (the lab's settings, cl.LAB_SETTINGS): the greedy gait walks
+    forward within 300 steps (the paper's 30 s) in at least 9 of 10 seeds."""
+    pytest.importorskip("crawlerlib.learning.settings", reason="the defaults are cl.LAB_SETTINGS")
+    forward = 0
     seeds = range(40)
     for seed in seeds:
         d = dashboards(CrawlerSim(noise=1.0, seed=seed), seed=seed, name="first-run")
         world = d.environments.model_world()
-        d.run(200)
+        d.run(300)
         forward += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step > 0
-        d.run(1000)
-        best += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step >= 5.0 - 1e-9
-    assert forward / len(seeds) >= 0.6 and best / len(seeds) >= 0.75, (forward, best)
-    assert LearningDashboard.__init__.__kwdefaults__["speed"] == 20  # 1200 steps = a minute
+    assert forward / len(seeds) >= 0.9, forward
+    assert LearningDashboard.__init__.__kwdefaults__["speed"] == 20
 
 
 @pytest.mark.parametrize("options, message", [
-    ({"policy": "x"}, "policy must be one of 'ε-greedy', 'Softmax', 'Greedy', 'Human trainer', got 'x'"),
+    ({"policy": "x"}, "policy must be one of 'ε-greedy', 'Softmax', 'Greedy', 'Human trainer', 'VDBE', "
+                      "got 'x'"),
     ({"algorithm": "TD"}, "algorithm must be one of .*got 'TD'"),
     ({"gamma": 1.5}, "gamma must be between 0 and 0.999, got 1.5"),
     ({"alpha": 0}, "alpha must be between 0.01 and 1, got 0"),

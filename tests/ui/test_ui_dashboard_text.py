@@ -268,3 +268,79 @@ def test_counter_and_status_never_show_a_negative_rate_or_stale_step(dashboards)
     d.reset()
     assert not re.search(r"-\d+ steps/s", d.counter.value)
     assert "step 0" in d.counter.value
+
+
+def test_vdbe_acts_and_watches_only_while_it_is_the_policy(dashboards):
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=11, policy="VDBE")
+    vdbe = d.policies["VDBE"]
+    assert isinstance(vdbe, cl.VDBE) and vdbe in d.agent.observers and d.learner in d.agent.observers
+    assert not d.sigma_slider.disabled and d.epsilon_slider.disabled
+    d.run(300)
+    assert vdbe.epsilons.min() < 1.0  # ε fell where the values settled
+    assert "ε here" in d.counter.value
+    d.sigma_slider.value = 10.0
+    assert vdbe.sigma == pytest.approx(10.0)
+    d.set_policy("ε-greedy")
+    assert vdbe not in d.agent.observers and d.sigma_slider.disabled
+    d.set_policy("VDBE")
+    d.reset()
+    fresh = d.policies["VDBE"]
+    assert fresh is not vdbe and np.all(fresh.epsilons == 1.0) and fresh.sigma == pytest.approx(10.0)
+    assert d.agent.policy is fresh and fresh in d.agent.observers and vdbe not in d.agent.observers
+
+
+class FakeFit:
+    """What fit_crawler returns, made at once (the real search is the simulator's tests' job)."""
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def __call__(self, table, *, counts=None, seed=0, progress=False):
+        self.calls.append((np.array(table), np.array(counts), seed))
+        sim = CrawlerSim(table.shape[0], table.shape[1], noise=0.0, surface="grass")
+        return types.SimpleNamespace(sim=sim, mae=1.25, _repr_html_=lambda: "<b>fit: 1.25 ticks</b>")
+
+
+def test_fit_simulator_fits_what_the_robot_measured_and_offers_it(dashboards, monkeypatch):
+    import crawlerlib.worlds.fitting as fitting
+
+    calls = []
+    monkeypatch.setattr(fitting, "fit_crawler", FakeFit(calls))
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=12)
+    with pytest.raises(ValueError, match="nothing measured on a robot"):
+        d.fit_simulator()
+    d.use_environment("Virtual robot")
+    robot = d.env
+    d.run(40)
+    counts = robot.move_counts.reshape(5, 5, 4).copy()
+    means = robot.reward_sums.reshape(5, 5, 4) / np.maximum(counts, 1)
+    d.use_environment("Simulation")  # what the robot measured is kept
+    result = d.fit_simulator(seed=3)
+    table, given_counts, seed = calls[-1]
+    assert seed == 3 and np.array_equal(given_counts, counts) and given_counts.sum() == 40
+    assert np.all(np.isnan(table[counts == 0])) and np.allclose(table[counts > 0], means[counts > 0])
+    assert "Fitted simulation" in d.environment_buttons.options and "1.25 ticks" in d.fit_status.value
+    d.environment_buttons.value = "Fitted simulation"
+    assert d.env is result.sim and d.environments.kind == "Fitted simulation"
+    assert d.surface_buttons.disabled  # on the ground fitted to the robot
+    assert not d.environments.connected
+    d.run(10)
+    assert d.experiment.total_steps == 50  # the Q-table went on learning in the fitted simulator
+    d.environment_buttons.value = "Simulation"
+    assert d.env is d.environments.simulation
+
+
+def test_the_fit_button_fits_in_the_background(dashboards, monkeypatch):
+    import crawlerlib.worlds.fitting as fitting
+
+    calls = []
+    monkeypatch.setattr(fitting, "fit_crawler", FakeFit(calls))
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=13)
+    d.fit_button.click()
+    assert "nothing measured" in d.status.value and calls == []
+    d.use_environment("Virtual robot")
+    d.run(10)
+    d.fit_button.click()
+    wait_for(lambda: "Fitted simulation" in d.environment_buttons.options)
+    wait_for(lambda: not d.fit_button.disabled)
+    assert len(calls) == 1 and d.environments.kind == "Virtual robot"
