@@ -35,10 +35,10 @@ except ImportError:  # pragma: no cover - pyserial is in the project's dependenc
     raise ImportError("the robot driver needs pyserial: pip install pyserial") from None
 
 from crawlerlib._validate import check_int, check_number
-from crawlerlib.robot import protocol
+from crawlerlib.robot import protocol as wire
 from crawlerlib.robot.errors import ProtocolError, RobotDisconnected, RobotError, RobotTimeout
 from crawlerlib.robot.ports import open_port
-from crawlerlib.robot.protocol import REPLY_SIZE, Reply
+from crawlerlib.robot.protocol import REPLY_SIZE, Nak, Reply
 
 #: The longest a single read blocks: short, so every read loop sees its deadline in time.
 POLL_INTERVAL = 0.05
@@ -47,6 +47,8 @@ POLL_INTERVAL = 0.05
 STEP_MARGIN = 0.25
 #: How long the line must be silent before a confirming state query inside a step.
 QUIET_GAP = POLL_INTERVAL
+#: What ``protocol=`` accepts.
+PROTOCOLS = (1, 2, "auto")
 #: The most bytes read at once (a flood is read in pieces this big, each checked).
 READ_CHUNK = 4096
 
@@ -73,6 +75,7 @@ class LinkStats:
     resyncs: int = 0
     junk_bytes: int = 0
     confirmations: int = 0
+    rejected_frames: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -93,16 +96,32 @@ class RobotLink:
         strict: demand that a reply's type byte echoes the command's (the
             original driver accepted any).
         log_size: how many log records to keep.
+        protocol: ``1`` (the Teachingbox's protocol, the default), ``2`` (sequence
+            numbers and CRC-8; the robot must answer the hello) or ``"auto"``
+            (v2 if the robot answers the hello, else v1). See docs/protocol.md.
+        hello_timeout: seconds to wait for the robot's answer to the hello.
+
+    Attributes:
+        protocol_version: 1 or 2, what the link speaks after connecting.
 
     Raises:
         PortError: the port could not be opened (the message says why).
         RobotTimeout: no answer within ``startup_timeout``.
+        RobotError: ``protocol=2`` and the robot did not answer the hello.
     """
 
-    def __init__(self, port: str, baudrate: int = protocol.BAUDRATE, *, rows: int = 5,
+    def __init__(self, port: str, baudrate: int = wire.BAUDRATE, *, rows: int = 5,
                  cols: int = 5, timeout: float = 1.0, retries: int = 2,
                  startup_timeout: float = 3.0, strict: bool = False,
-                 log_size: int = 1000) -> None:
+                 log_size: int = 1000, protocol: int | str = 1,
+                 hello_timeout: float = 0.3) -> None:
+        if protocol not in PROTOCOLS or isinstance(protocol, bool):
+            raise ValueError(f"protocol must be 1 (the Teachingbox's), 2 (with sequence numbers "
+                             f"and checksums) or 'auto' (2 if the robot speaks it), got "
+                             f"{protocol!r}")
+        self.protocol = protocol
+        self.hello_timeout = check_number("hello_timeout", hello_timeout, 0, 60, low_open=True)
+        self.protocol_version = 1
         self.port = port
         self.baudrate = check_int("baudrate", baudrate, 50, 10_000_000)
         self.rows = check_int("rows", rows, 1, 255)
@@ -125,12 +144,50 @@ class RobotLink:
                                  write_timeout=self.timeout)
         self._lost: str | None = None
         self._dirty = False
-        if self.startup_timeout > 0:
-            try:
+        self.protocol_version = 1
+        self._seq = 0
+        self._expect_seq = 0
+        try:
+            if self.startup_timeout > 0:
                 self.first_reply = self.wait_until_ready(self.startup_timeout)
-            except BaseException:
-                self.close()  # a robot that does not answer must not keep the port locked
-                raise
+            if self.protocol != 1:
+                self._negotiate()
+        except BaseException:
+            self.close()  # a robot that does not answer must not keep the port locked
+            raise
+
+    def _negotiate(self) -> None:
+        """Offer v2 with a hello; speak v2 if the robot answers ``30 01 02``, else stay on v1.
+
+        A v1 robot discards the hello's bytes. On silence or any other answer
+        the link waits for a quiet line, throws away what came, and keeps v1
+        (or, with ``protocol=2``, raises :class:`RobotError`).
+        """
+        with self._lock:
+            answer = wire.hello_frame(wire.HIGHEST_VERSION)
+            deadline = time.monotonic() + self.hello_timeout
+            self._prepare(deadline)
+            self._write(answer)
+            got = bytearray()
+            last = time.monotonic()
+            while len(got) < len(answer) and time.monotonic() < deadline:
+                chunk = self._io(self._serial.read, len(answer) - len(got))
+                if chunk:
+                    got += chunk
+                    last = time.monotonic()
+            if got == answer and not self._waiting():
+                self._record("rx", bytes(got))
+                self.protocol_version, self._seq = 2, 0
+                return
+            self._junk(bytes(got))
+            self._wait_quiet(self.hello_timeout, time.monotonic() + 2 * self.hello_timeout,
+                             quiet_since=last)
+            if self.protocol == 2:
+                heard = f"it answered {bytes(got).hex(' ')}" if got else "it did not answer"
+                raise RobotError(
+                    f"The robot on {self.port} does not speak protocol v2: {heard} to the hello "
+                    f"({answer.hex(' ')}) within {self.hello_timeout:g} s. Use protocol=1 (the "
+                    f"Teachingbox's) or protocol='auto', or update its firmware.")
 
     def reconnect(self) -> Reply | None:
         """Close and open the port again (after a :class:`RobotDisconnected`); returns the state."""
@@ -228,7 +285,7 @@ class RobotLink:
         repeated on failure (the robot may have moved), and it refuses to start
         after a failed command: :meth:`query_state` first finds the robot.
         """
-        frame = protocol.walk_frame(action)
+        frame = wire.walk_frame(action)
         plausible = {tuple(c) for c in (expected, start) if c is not None}
         with self._lock:
             deadline = time.monotonic() + self.timeout
@@ -237,7 +294,12 @@ class RobotLink:
                     f"The last command on {self.port} failed, so the robot's position is not "
                     f"known and a late reply may still arrive: ask where it is first "
                     f"(reset(), or link.query_state()).")
-            reply, clean = self._exchange(frame, protocol.WALK_AND_RETURN, deadline)
+            try:
+                reply, clean = self._exchange(frame, wire.WALK_AND_RETURN, deadline)
+            except ProtocolError as error:
+                if self.protocol_version == 2 and time.monotonic() < deadline:
+                    raise self._with_state(error, deadline) from None
+                raise
             if clean and (expected is None or reply.cell in plausible):
                 return reply
             self._dirty = self._dirty or not clean
@@ -275,13 +337,13 @@ class RobotLink:
         virtual robot answers with a state reply; ``wait_reply=False`` is for a
         firmware that does not.
         """
-        frame = protocol.servo_frame(x_id, x_min, x_max, y_id, y_min, y_max)
+        frame = wire.servo_frame(x_id, x_min, x_max, y_id, y_min, y_max)
         with self._lock:
             deadline = time.monotonic() + self.timeout
             if wait_reply:
-                return self._exchange(frame, protocol.SET_SERVO_POSITION, deadline)[0]
+                return self._exchange(frame, wire.SET_SERVO_POSITION, deadline)[0]
             self._prepare(deadline)
-            self._write(frame)
+            self._request(frame)
             return None
 
     # --- state queries --------------------------------------------------------------------
@@ -297,9 +359,9 @@ class RobotLink:
         end = float("inf") if deadline is None else deadline
         self._prepare(end, quiet_for=quiet_for)
         reply_deadline = end if timeout is None else min(end, time.monotonic() + timeout)
-        self._write(protocol.state_frame())
+        self._request(wire.state_frame())
         try:
-            reply, clean = self._read_reply(protocol.GET_CURRENT_STATE, reply_deadline)
+            reply, clean = self._read_reply(wire.GET_CURRENT_STATE, reply_deadline)
         except (RobotTimeout, ProtocolError):
             self._dirty = True
             raise
@@ -311,6 +373,17 @@ class RobotLink:
             f"The robot's answer to GET_CURRENT_STATE on {self.port} came with garbage around it, "
             f"so it cannot be trusted. Check the cable or radio link, the baud rate and the "
             f"firmware (does it send anything besides the replies?).")
+
+    def _with_state(self, error: ProtocolError, deadline: float) -> ProtocolError:
+        """``error`` with where the robot is now (v2: the walk's reply could not be trusted)."""
+        try:
+            check = self._confirm(deadline)
+        except RobotError:
+            return error
+        where = ProtocolError(f"{error} The step is lost; the robot is at x={check.x}, "
+                              f"y={check.y}.")
+        where.state = check
+        return where
 
     def _confirm(self, deadline: float) -> Reply:
         """A clean state reply before ``deadline`` (the walk's own), asking as often as time allows."""
@@ -329,7 +402,7 @@ class RobotLink:
     def _exchange(self, frame: bytes, kind: int, deadline: float) -> tuple[Reply, bool]:
         """Send ``frame`` and read its reply; ``clean`` is False if garbage came with it."""
         self._prepare(deadline, quiet_for=self.timeout)
-        self._write(frame)
+        self._request(frame)
         try:
             return self._read_reply(kind, deadline)
         except (RobotTimeout, ProtocolError):
@@ -363,8 +436,9 @@ class RobotLink:
             # in_waiting counts bytes on a device but is only 0 or 1 on a socket.
             self._junk(self._io(self._serial.read, waiting if waiting > 1 else READ_CHUNK))
 
-    def _wait_quiet(self, quiet_for: float, until: float) -> None:
-        quiet_since = time.monotonic()
+    def _wait_quiet(self, quiet_for: float, until: float, *,
+                    quiet_since: float | None = None) -> None:
+        quiet_since = time.monotonic() if quiet_since is None else quiet_since
         while True:
             now = time.monotonic()
             if now - quiet_since >= quiet_for or now >= until:
@@ -375,6 +449,65 @@ class RobotLink:
                 quiet_since = time.monotonic()
 
     def _read_reply(self, kind: int, deadline: float) -> tuple[Reply, bool]:
+        """Read the reply to the command just sent, in the link's protocol version."""
+        if self.protocol_version == 2:
+            return self._read_v2(kind, deadline), True
+        return self._read_v1(kind, deadline)
+
+    def _read_v2(self, kind: int, deadline: float) -> Reply:
+        """Read until the v2 reply with the request's seq and a good CRC, or raise.
+
+        Frames with a wrong CRC or another seq (a late reply) are rejected and
+        the reading goes on; once the line has been quiet for :data:`QUIET_GAP`
+        after a rejected frame, the reply counts as lost (:class:`ProtocolError`),
+        so that time is left to ask the robot where it is.
+        """
+        buffer = bytearray()
+        rejected = junk = 0
+        last_rx = time.monotonic()
+        while True:
+            now = time.monotonic()
+            if now >= deadline or (rejected and now - last_rx >= QUIET_GAP):
+                return self._fail(kind, deadline, bytes(buffer), junk, rejected=rejected)
+            size = READ_CHUNK if junk else max(1, wire.V2_REPLY_SIZE - len(buffer))
+            chunk = self._io(self._serial.read, size)
+            if chunk:
+                buffer += chunk
+                last_rx = time.monotonic()
+            scan = wire.find_v2_reply(buffer, self._expect_seq, rows=self.rows, cols=self.cols,
+                                      expect_type=kind)
+            if scan.rejected:
+                rejected += scan.rejected
+                self.stats.rejected_frames += scan.rejected
+            if scan.start:
+                self._junk(bytes(buffer[:scan.start]))
+                junk += scan.start
+            if scan.found is None:
+                del buffer[:scan.start]
+                continue
+            self._record("rx", bytes(buffer[scan.start:scan.end]))
+            self._junk(bytes(buffer[scan.end:]))
+            self.stats.replies += 1
+            if isinstance(scan.found, Nak):
+                return self._refused(kind, scan.found)
+            return scan.found
+
+    def _refused(self, kind: int, nak: Nak):
+        self.stats.protocol_errors += 1
+        name = wire.COMMAND_NAMES[kind]
+        if nak.code == wire.NAK_IMPOSSIBLE_MOVE:
+            raise ProtocolError(
+                f"The robot refused {name} as an impossible move (NAK 0x04) and did not move: "
+                f"its joints' limits differ from this link's {self.rows} × {self.cols} grid.")
+        if nak.code == wire.NAK_BAD_CRC:
+            raise ProtocolError(
+                f"The robot received {name} damaged (NAK 0x01, bad CRC) and did not carry it out. "
+                f"Check the cable or radio link.")
+        raise ProtocolError(
+            f"The robot does not understand {name} (NAK 0x{nak.code:02X}, {nak.meaning}): is "
+            f"its firmware older than this driver?")
+
+    def _read_v1(self, kind: int, deadline: float) -> tuple[Reply, bool]:
         """Read until a valid reply or ``deadline``: ``(reply, clean)``.
 
         Reads what is needed for a reply; after junk, reads up to
@@ -390,7 +523,7 @@ class RobotLink:
             buffer += self._io(self._serial.read, size)
             if len(buffer) < REPLY_SIZE:
                 continue
-            reply, start = protocol.find_reply(buffer, rows=self.rows, cols=self.cols,
+            reply, start = wire.find_reply(buffer, rows=self.rows, cols=self.cols,
                                                expect_type=expect)
             if start:
                 self._junk(bytes(buffer[:start]))
@@ -407,13 +540,20 @@ class RobotLink:
                     self.stats.resyncs += 1
                 return reply, clean
 
-    def _fail(self, kind: int, deadline: float, partial: bytes, skipped: int):
-        name = protocol.COMMAND_NAMES[kind]
+    def _fail(self, kind: int, deadline: float, partial: bytes, skipped: int, *,
+              rejected: int = 0):
+        name = wire.COMMAND_NAMES[kind]
         if partial:
             self._junk(partial)
+        if rejected:
+            self.stats.protocol_errors += 1
+            raise ProtocolError(
+                f"The robot's reply to {name} on {self.port} was rejected: {rejected} frame(s) "
+                f"with a wrong CRC or another sequence number (damaged on the way, or a late "
+                f"reply to an earlier command), and no good one.")
         if not partial and not skipped:
             self.stats.timeouts += 1
-            moved = " It may or may not have moved." if kind == protocol.WALK_AND_RETURN else ""
+            moved = " It may or may not have moved." if kind == wire.WALK_AND_RETURN else ""
             raise RobotTimeout(
                 f"The robot did not answer {name} within {self.timeout:g} s on {self.port}."
                 f"{moved} Is it switched on and in range? (Allow more time with timeout=...)")
@@ -425,6 +565,13 @@ class RobotLink:
             f"baud rate ({self.baudrate}), the cable or radio link, and the firmware.")
 
     # --- bytes on the line ----------------------------------------------------------------
+
+    def _request(self, frame: bytes) -> None:
+        """Send a command built in v1 framing, wrapped in a v2 frame with the next seq on v2."""
+        if self.protocol_version == 2:
+            self._expect_seq, self._seq = self._seq, (self._seq + 1) & 0xFF
+            frame = wire.v2_request(self._expect_seq, frame)
+        self._write(frame)
 
     def _write(self, frame: bytes) -> None:
         self._record("tx", frame)

@@ -72,6 +72,10 @@ class CrawlerRobot(GridEnv):
         max_steps: episode length limit (``None``: none).
         render_mode: ``None`` or ``"ansi"``.
         log_size: how many serial log records the link keeps (``env.log``).
+        protocol: ``1`` (the Teachingbox's protocol, default), ``2`` (sequence
+            numbers and CRC-8; the robot must answer the hello) or ``"auto"`` (2
+            when the robot speaks it, else 1). ``protocol_version`` says which.
+        hello_timeout: seconds to wait for the answer to the protocol hello.
 
     Example::
 
@@ -85,7 +89,8 @@ class CrawlerRobot(GridEnv):
                  startup_timeout: float = 3.0, strict: bool = False,
                  invert_encoder: bool = False, reward_scale: float = 1.0,
                  max_steps: int | None = None, render_mode: str | None = None,
-                 log_size: int = 1000) -> None:
+                 log_size: int = 1000, protocol: int | str = 1,
+                 hello_timeout: float = 0.3) -> None:
         super().__init__(rows, cols, max_steps=max_steps, render_mode=render_mode)
         self.invert_encoder = bool(invert_encoder)
         self.reward_scale = check_number("reward_scale", reward_scale, 0, None, low_open=True)
@@ -94,7 +99,7 @@ class CrawlerRobot(GridEnv):
         self.state_known = False
         self.link = RobotLink(port, baudrate, rows=self.rows, cols=self.cols, timeout=timeout,
                               retries=retries, startup_timeout=startup_timeout, strict=strict,
-                              log_size=log_size)
+                              log_size=log_size, protocol=protocol, hello_timeout=hello_timeout)
         if self.link.first_reply is not None:
             self.state = self._state_of(self.link.first_reply)
 
@@ -104,6 +109,11 @@ class CrawlerRobot(GridEnv):
     def log(self):
         """The serial log: ``(time, "tx" | "rx" | "junk", bytes)`` records, newest last."""
         return self.link.log
+
+    @property
+    def protocol_version(self) -> int:
+        """1 or 2: the protocol version the link speaks (see ``protocol=``)."""
+        return self.link.protocol_version
 
     @property
     def stats(self):

@@ -31,7 +31,14 @@ class RobotTimeout(RobotError, TimeoutError):
 
 
 class ProtocolError(RobotError):
-    """The robot's answer does not follow the protocol (wrong length, values out of range, ...)."""
+    """The robot's answer does not follow the protocol (wrong length, values out of range, ...).
+
+    Attributes:
+        state: where the robot said it is after the fault (a
+            :class:`~crawlerlib.robot.protocol.Reply`), when the driver could ask; else ``None``.
+    """
+
+    state = None
 
 
 class RobotDisconnected(RobotError, ConnectionError):

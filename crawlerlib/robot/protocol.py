@@ -17,8 +17,15 @@ reply                    (type)  3       x (column), y (row), reward (signed byt
 The original driver never checked the reply's type byte, so what the original
 firmware puts there is unknown. Our virtual robot echoes the command's type;
 :func:`parse_reply` accepts any type byte unless asked for the echo
-(``expect_type``). The protocol has no checksum: length and ranges are all a
-receiver can check (see docs/protocol.md).
+(``expect_type``). Version 1 has no checksum: length and ranges are all a
+receiver can check.
+
+**Version 2** (optional, negotiated with a hello in v1 framing, ``30 01 02``)
+wraps the same commands and replies in ``A5 | seq | type | len | data | crc``:
+a sequence number the reply echoes and a CRC-8 (SMBUS: polynomial 0x07, init
+0, over seq, type, len and data). A robot speaks both, frame by frame
+(:class:`FrameParser`); a v2 robot answers a damaged or unknown v2 request
+with a NAK (type 0x15). docs/protocol.md specifies both byte by byte.
 
 The driver (:mod:`crawlerlib.robot.driver`) and the virtual robot
 (:mod:`crawlerlib.robot.virtual`) both use this module, so they cannot
@@ -30,6 +37,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+from crawlerlib._validate import check_int
 from crawlerlib.robot.errors import ProtocolError
 from crawlerlib.worlds.actions import Action, check_action
 
@@ -49,6 +57,21 @@ COMMAND_NAMES = {WALK_AND_RETURN: "WALK_AND_RETURN", GET_CURRENT_STATE: "GET_CUR
 REPLY_DATA_LENGTH = 3
 #: A reply is type, length and three data bytes.
 REPLY_SIZE = 2 + REPLY_DATA_LENGTH
+
+# --- version 2 ---
+HELLO = 0x30
+#: The highest protocol version this library speaks.
+HIGHEST_VERSION = 2
+V2_SYNC = 0xA5
+NAK = 0x15
+NAK_BAD_CRC, NAK_UNKNOWN_COMMAND, NAK_BAD_LENGTH, NAK_IMPOSSIBLE_MOVE = 0x01, 0x02, 0x03, 0x04
+NAK_MEANINGS = {NAK_BAD_CRC: "bad CRC", NAK_UNKNOWN_COMMAND: "unknown command",
+                NAK_BAD_LENGTH: "bad length", NAK_IMPOSSIBLE_MOVE: "impossible move"}
+#: Sync, seq, type, len and crc around the data.
+V2_OVERHEAD = 5
+V2_REPLY_SIZE = V2_OVERHEAD + REPLY_DATA_LENGTH
+#: The longest data a command carries (SET_SERVO_POSITION); a longer v2 length is no frame.
+MAX_DATA_LENGTH = max(COMMAND_LENGTHS.values())
 
 _INT32 = (-(2**31), 2**31 - 1)
 
@@ -86,10 +109,12 @@ def servo_frame(x_id: int, x_min: int, x_max: int, y_id: int, y_min: int, y_max:
 
 @dataclass(frozen=True)
 class Command:
-    """A command as the robot receives it."""
+    """A command as the robot receives it: ``version`` 1 or 2, and for v2 its ``seq``."""
 
     type: int
     data: bytes
+    version: int = 1
+    seq: int | None = None
 
     @property
     def name(self) -> str:
@@ -165,6 +190,7 @@ class Reply:
     x: int
     y: int
     reward: int
+    seq: int | None = None
 
     @property
     def cell(self) -> tuple[int, int]:
@@ -217,6 +243,228 @@ def find_reply(buffer: bytes | bytearray, *, rows: int = 5, cols: int = 5,
             return Reply(kind, x, y, reward - 256 if reward > 127 else reward), start
         start = find(REPLY_DATA_LENGTH, start + 2) - 1
     return None, max(0, last_start + 1)
+
+
+
+# --- version 2 (pure bytes) -------------------------------------------------------------------
+
+def _crc_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x07) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        table.append(crc)
+    return tuple(table)
+
+
+_CRC_TABLE = _crc_table()
+
+
+def crc8(data: bytes) -> int:
+    """CRC-8/SMBUS: polynomial 0x07, init 0x00, not reflected, no final xor.
+
+    ``crc8(b"123456789") == 0xF4``. Version 2 computes it over seq, type, len
+    and data (not over the sync byte 0xA5).
+    """
+    crc = 0
+    for byte in data:
+        crc = _CRC_TABLE[crc ^ byte]
+    return crc
+
+
+def hello_frame(version: int = HIGHEST_VERSION) -> bytes:
+    """HELLO in v1 framing, ``30 01 <version>``: the host offers its highest version.
+
+    A v2 robot answers with the same three bytes carrying the version it will
+    speak; a v1 robot discards the unknown type byte and says nothing.
+    """
+    return bytes((HELLO, 1, check_int("version", version, 1, 255)))
+
+
+def v2_frame(seq: int, type: int, data: bytes = b"") -> bytes:  # noqa: A002 - the spec's name
+    """A v2 frame ``A5 | seq | type | len | data | crc`` (both directions)."""
+    seq = check_int("seq", seq, 0, 255)
+    type = check_int("type", type, 0, 255)  # noqa: A001
+    data = bytes(data)
+    if len(data) > 255:
+        raise ValueError(f"data must be at most 255 bytes long, got {len(data)}")
+    body = bytes((seq, type, len(data))) + data
+    return bytes((V2_SYNC,)) + body + bytes((crc8(body),))
+
+
+def v2_request(seq: int, v1_frame: bytes) -> bytes:
+    """The v2 frame of a command built by :func:`walk_frame` & co (same type and data)."""
+    return v2_frame(seq, v1_frame[0], v1_frame[2:])
+
+
+def v2_reply_frame(seq: int, kind: int, x: int, y: int, reward: float) -> bytes:
+    """A v2 reply: the v1 reply's type and data in a v2 frame with the request's seq."""
+    return v2_frame(seq, kind, reply_frame(kind, x, y, reward)[2:])
+
+
+def nak_frame(seq: int, code: int) -> bytes:
+    """A v2 NAK: type 0x15, one data byte, the error code (see ``NAK_MEANINGS``)."""
+    return v2_frame(seq, NAK, bytes((check_int("code", code, 0, 255),)))
+
+
+@dataclass(frozen=True)
+class Nak:
+    """A v2 robot's refusal of request ``seq``: ``code`` says why (``NAK_MEANINGS``)."""
+
+    seq: int
+    code: int
+
+    @property
+    def meaning(self) -> str:
+        return NAK_MEANINGS.get(self.code, f"error 0x{self.code:02X}")
+
+
+@dataclass
+class V2Scan:
+    """What :func:`find_v2_reply` found in a buffer.
+
+    Attributes:
+        found: the reply or NAK to the expected ``seq`` (``None``: not yet).
+        start: where ``found`` starts; with nothing found, how many leading
+            bytes can be thrown away.
+        end: where ``found`` ends.
+        rejected: whole frames thrown away on the way: a wrong CRC, or a valid
+            frame for another seq (a late reply), of another type, or off the grid.
+    """
+
+    found: Reply | Nak | None
+    start: int
+    end: int
+    rejected: int
+
+
+def find_v2_reply(buffer: bytes | bytearray, seq: int, *, rows: int = 5, cols: int = 5,
+                  expect_type: int | None = None) -> V2Scan:
+    """Look for the v2 reply (or NAK) to request ``seq`` in ``buffer``.
+
+    A frame with a wrong CRC is skipped byte by byte (its length byte may be
+    damaged too); a frame with a valid CRC that is not the answer (another
+    seq, another type, off the grid) is skipped whole and counted as rejected.
+    """
+    rejected = 0
+    start = buffer.find(V2_SYNC)
+    while start >= 0:
+        if len(buffer) < start + 4:
+            return V2Scan(None, start, start, rejected)
+        length = buffer[start + 3]
+        if length not in (1, REPLY_DATA_LENGTH):  # no reply or NAK is this long
+            start = buffer.find(V2_SYNC, start + 1)
+            continue
+        end = start + V2_OVERHEAD + length
+        if len(buffer) < end:
+            return V2Scan(None, start, start, rejected)
+        body = bytes(buffer[start + 1:end - 1])
+        if crc8(body) != buffer[end - 1]:
+            rejected += 1
+            start = buffer.find(V2_SYNC, start + 1)
+            continue
+        got_seq, kind = body[0], body[1]
+        data = body[3:]
+        if got_seq == seq and kind == NAK and length == 1:
+            return V2Scan(Nak(got_seq, data[0]), start, end, rejected)
+        if (got_seq == seq and length == REPLY_DATA_LENGTH and data[0] < cols and data[1] < rows
+                and (expect_type is None or kind == expect_type)):
+            reward = data[2] - 256 if data[2] > 127 else data[2]
+            return V2Scan(Reply(kind, data[0], data[1], reward, got_seq), start, end, rejected)
+        rejected += 1
+        start = buffer.find(V2_SYNC, end)
+    return V2Scan(None, len(buffer), len(buffer), rejected)
+
+
+@dataclass(frozen=True)
+class Hello:
+    """A HELLO received by the robot: the highest ``version`` the host speaks."""
+
+    version: int
+
+
+@dataclass(frozen=True)
+class BadFrame:
+    """A complete v2 frame the robot cannot carry out: it answers NAK ``code`` with ``seq``."""
+
+    seq: int
+    code: int
+
+
+def _v2_request(body: bytes, crc: int) -> Command | BadFrame:
+    seq, kind, data = body[0], body[1], body[3:]
+    if crc8(body) != crc:
+        return BadFrame(seq, NAK_BAD_CRC)
+    if kind not in COMMAND_LENGTHS:
+        return BadFrame(seq, NAK_UNKNOWN_COMMAND)
+    if len(data) != COMMAND_LENGTHS[kind]:
+        return BadFrame(seq, NAK_BAD_LENGTH)
+    return Command(kind, data, version=2, seq=seq)
+
+
+class FrameParser(CommandParser):
+    """The robot's reader for both versions, frame by frame (a robot that reboots still
+    understands v2).
+
+    A byte 0xA5 starts a v2 frame; a known v1 type byte starts a v1 frame;
+    ``30 01 v`` is a HELLO; any other byte is dropped (resynchronisation). A v2
+    frame with a wrong CRC, an unknown type or a length that does not belong
+    to its type becomes a :class:`BadFrame` (answered with a NAK); a v2 length
+    above the longest command's is no frame, and its 0xA5 is dropped.
+
+    Args:
+        v1_only: behave like a v1 robot (0xA5 and HELLO are bytes to drop).
+    """
+
+    def __init__(self, *, v1_only: bool = False) -> None:
+        super().__init__()
+        self.v1_only = bool(v1_only)
+
+    def feed(self, data: bytes) -> list[Command | Hello | BadFrame]:
+        self.buffer += data
+        out: list[Command | Hello | BadFrame] = []
+        buffer = self.buffer
+        while buffer:
+            kind = buffer[0]
+            if kind == V2_SYNC and not self.v1_only:
+                if len(buffer) < 4:
+                    break
+                length = buffer[3]
+                if length > MAX_DATA_LENGTH:
+                    self._drop(1)
+                    continue
+                end = V2_OVERHEAD + length
+                if len(buffer) < end:
+                    break
+                body, crc = bytes(buffer[1:end - 1]), buffer[end - 1]
+                del buffer[:end]  # a damaged frame goes whole: its bytes are not v1 commands
+                out.append(_v2_request(body, crc))
+                continue
+            if kind == HELLO and not self.v1_only:
+                if len(buffer) < 2:
+                    break
+                if buffer[1] != 1:
+                    self._drop(1)
+                    continue
+                if len(buffer) < 3:
+                    break
+                out.append(Hello(buffer[2]))
+                del buffer[:3]
+                continue
+            length = COMMAND_LENGTHS.get(kind)
+            if length is None or (len(buffer) > 1 and buffer[1] != length):
+                self._drop(1)
+                continue
+            if len(buffer) < 2 + length:
+                break
+            out.append(Command(kind, bytes(buffer[2:2 + length])))
+            del buffer[:2 + length]
+        return out
+
+    def _drop(self, n: int) -> None:
+        del self.buffer[:n]
+        self.dropped += n
 
 
 ACTION_NAMES = {a.value: a.name for a in Action}

@@ -28,7 +28,10 @@ Firmware behaviour (also what docs/protocol.md asks of a new firmware):
   counted during the move, clamped to −128..127;
 * ``GET_CURRENT_STATE`` and ``SET_SERVO_POSITION`` reply with the position and reward 0;
 * bytes that cannot start a command are dropped, and a command left
-  incomplete for ``frame_timeout`` seconds is forgotten.
+  incomplete for ``frame_timeout`` seconds is forgotten;
+* protocol v2 too, frame by frame: a hello ``30 01 02`` is answered, an
+  ``A5`` frame is checked (CRC, type, length) and answered in v2 with its seq,
+  or with a NAK (``v1_only=True`` turns this off, like the paper's robot).
 """
 
 from __future__ import annotations
@@ -44,9 +47,9 @@ from dataclasses import dataclass
 
 from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.robot import protocol
-from crawlerlib.robot.protocol import Command, CommandParser
+from crawlerlib.robot.protocol import BadFrame, Command, FrameParser, Hello
 
-FAULTS = ("drop", "corrupt", "delay", "garbage", "torn", "disconnect")
+FAULTS = ("drop", "corrupt", "delay", "garbage", "torn", "disconnect", "late")
 TRANSPORTS = ("pty", "tcp")
 
 
@@ -76,9 +79,33 @@ class Fault:
     data: bytes = b"\x55\xaa\x03\x07\xfe\x00\x13"
     keep: int = 2
     before_move: bool = False
+    fix_crc: bool = False
 
     def matches(self, kind: int) -> bool:
         return self.command is None or self.command == kind
+
+    def damage(self, reply: bytes, previous: bytes) -> bytes:
+        """The bytes sent instead of ``reply`` (``previous``: the reply sent before it).
+
+        ``delay``, ``drop`` and ``disconnect`` are timing and transport matters
+        for the server; here they send the reply unchanged (or nothing).
+        """
+        if self.kind == "drop" or self.kind == "disconnect":
+            return b""
+        if self.kind == "corrupt":
+            damaged = bytearray(reply)
+            if self.byte < len(damaged):
+                damaged[self.byte] = damaged[self.byte] ^ 1 if self.value is None else self.value
+            if self.fix_crc and damaged and damaged[0] == protocol.V2_SYNC:
+                damaged[-1] = protocol.crc8(bytes(damaged[1:-1]))
+            return bytes(damaged)
+        if self.kind == "garbage":
+            return self.data + reply
+        if self.kind == "torn":
+            return reply[:self.keep]
+        if self.kind == "late":
+            return previous + reply
+        return reply
 
 
 class Firmware:
@@ -104,20 +131,40 @@ class Firmware:
         """The joints' position ``(row, col)``."""
         return divmod(int(self.world.state), self.world.cols)
 
-    def execute(self, command: Command) -> tuple[bytes, LogEntry]:
-        """Carry out one command; return the reply frame and a log entry."""
+    def execute(self, command: Command | Hello | BadFrame) -> tuple[bytes, LogEntry | None]:
+        """Carry out one request; return the reply frame (in the request's framing) and a log entry.
+
+        A HELLO is answered with the version the robot speaks (no log entry); a
+        damaged or unknown v2 frame with a NAK; an impossible move or an action
+        byte above 3 moves nothing: v1 replies with the unchanged position and
+        reward 0, v2 with NAK 0x04.
+        """
+        if isinstance(command, Hello):
+            if command.version < 1:
+                return b"", None
+            return protocol.hello_frame(min(command.version, protocol.HIGHEST_VERSION)), None
         before = self.cell
+        if isinstance(command, BadFrame):
+            entry = LogEntry(time.monotonic(), f"NAK {protocol.NAK_MEANINGS[command.code]}", None,
+                             before, before, 0)
+            return protocol.nak_frame(command.seq, command.code), entry
         reward = 0
         action = None
+        possible = True
         if command.type == protocol.WALK_AND_RETURN:
             action = command.action
-            if action < 4 and self.world.valid[self.world.state, action]:
+            possible = action < 4 and bool(self.world.valid[self.world.state, action])
+            if possible:
                 reward = protocol.clamp_reward(self.world.step(action)[1])
         elif command.type == protocol.SET_SERVO_POSITION:
             self.servos = command.servos
         row, col = self.cell
-        reply = protocol.reply_frame(command.type, col, row, reward)
-        return reply, LogEntry(time.monotonic(), command.name, action, before, (row, col), reward)
+        entry = LogEntry(time.monotonic(), command.name, action, before, (row, col), reward)
+        if command.version == 1:
+            return protocol.reply_frame(command.type, col, row, reward), entry
+        if not possible:
+            return protocol.nak_frame(command.seq, protocol.NAK_IMPOSSIBLE_MOVE), entry
+        return protocol.v2_reply_frame(command.seq, command.type, col, row, reward), entry
 
 
 def default_world(*, noise: float = 0.0, surface: str = "tar", seed: int | None = None,
@@ -148,13 +195,16 @@ class VirtualRobot:
         link: for ``"pty"``: also make this symlink to the device, so the name
             stays the same when a ``disconnect`` fault replaces the pty.
         frame_timeout: seconds after which a half-received command is forgotten.
+        v1_only: speak only protocol v1, like the paper's robot (no HELLO reply,
+            v2 frames are noise): to test a driver's fallback.
     """
 
     def __init__(self, world=None, *, transport: str | None = None, host: str = "127.0.0.1",
                  port: int = 0, move_time: float = 0.1, noise: float = 0.0,
                  surface: str = "tar", invert_encoder: bool = False, seed: int | None = None,
                  start: object = None, boot_time: float = 0.0, banner: bytes = b"",
-                 link: str | os.PathLike | None = None, frame_timeout: float = 0.1) -> None:
+                 link: str | os.PathLike | None = None, frame_timeout: float = 0.1,
+                 v1_only: bool = False) -> None:
         if transport is None:
             transport = "pty" if os.name == "posix" else "tcp"
         self.transport = check_choice("transport", transport, TRANSPORTS)
@@ -178,8 +228,9 @@ class VirtualRobot:
         self._write_lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._parser = CommandParser()
+        self._parser = FrameParser(v1_only=v1_only)
         self._partial_since: float | None = None
+        self._previous_reply = b""
         self._conn = None  # the pty master fd or the client socket
         self._listener: socket.socket | None = None
         self._slave: int | None = None
@@ -249,27 +300,30 @@ class VirtualRobot:
         """Make the next ``count`` replies (to ``command``, default any) go wrong.
 
         Args:
-            kind: ``"drop"`` (no reply), ``"corrupt"`` (``byte`` 0–4 of the reply
-                set to ``value``; default: its lowest bit flipped), ``"delay"``
-                (reply ``seconds`` late), ``"garbage"`` (``data`` sent before the
-                reply), ``"torn"`` (only the first ``keep`` bytes sent) or
-                ``"disconnect"`` (the connection drops instead of the reply;
-                ``before_move=True``: before the robot moves).
+            kind: ``"drop"`` (no reply), ``"corrupt"`` (``byte`` 0–7 of the reply
+                set to ``value``; default: its lowest bit flipped; a v1 reply
+                has bytes 0–4; ``fix_crc=True`` recomputes a v2 reply's CRC, so
+                the damage passes the CRC: a wrong seq, say), ``"delay"`` (reply
+                ``seconds`` late), ``"garbage"`` (``data`` sent before the
+                reply), ``"torn"`` (only the first ``keep`` bytes sent), ``"late"``
+                (the previous reply sent again just before this one: a late,
+                out-of-order reply) or ``"disconnect"`` (the connection drops
+                instead of the reply; ``before_move=True``: before the robot moves).
             count: how many replies in a row.
             command: ``protocol.WALK_AND_RETURN``, ``protocol.GET_CURRENT_STATE``, ... or ``None``.
         """
         check_choice("kind", kind, FAULTS)
-        allowed = ("byte", "value", "seconds", "data", "keep", "before_move")
+        allowed = ("byte", "value", "seconds", "data", "keep", "before_move", "fix_crc")
         unknown = sorted(set(options) - set(allowed))
         if unknown:
             raise ValueError(f"unknown fault option(s) {', '.join(unknown)}; "
                              f"the options are {', '.join(allowed)}")
         fault = Fault(kind, check_int("count", count, 1), command, **options)
-        check_int("byte", fault.byte, 0, protocol.REPLY_SIZE - 1)
+        check_int("byte", fault.byte, 0, protocol.V2_REPLY_SIZE - 1)
         if fault.value is not None:
             check_int("value", fault.value, 0, 255)
         check_number("seconds", fault.seconds, 0, 60)
-        check_int("keep", fault.keep, 0, protocol.REPLY_SIZE - 1)
+        check_int("keep", fault.keep, 0, protocol.V2_REPLY_SIZE - 1)
         with self._lock:
             self._faults.append(fault)
         return fault
@@ -337,34 +391,26 @@ class VirtualRobot:
                 break
         self._partial_since = time.monotonic() if self._parser.buffer else None
 
-    def _execute(self, command: Command) -> None:
-        fault = self._take_fault(command.type)
+    def _execute(self, command: Command | Hello | BadFrame) -> None:
+        fault = self._take_fault(command.type) if isinstance(command, Command) else None
         if fault is not None and fault.kind == "disconnect" and fault.before_move:
             self.log.append(LogEntry(time.monotonic(), command.name, None, self.firmware.cell,
                                      self.firmware.cell, 0, "disconnect"))
             self._disconnect()
             return
         reply, entry = self.firmware.execute(command)
-        if command.type == protocol.WALK_AND_RETURN and self.move_time:
+        if getattr(command, "type", None) == protocol.WALK_AND_RETURN and self.move_time:
             self._stop.wait(self.move_time)
-        entry.fault = None if fault is None else fault.kind
-        self.log.append(entry)
-        if fault is None:
-            self._send(reply)
-        elif fault.kind == "delay":
+        if entry is not None:
+            entry.fault = None if fault is None else fault.kind
+            self.log.append(entry)
+        previous, self._previous_reply = self._previous_reply, reply
+        if fault is not None and fault.kind == "delay":
             self._stop.wait(fault.seconds)
-            self._send(reply)
-        elif fault.kind == "corrupt":
-            damaged = bytearray(reply)
-            damaged[fault.byte] = damaged[fault.byte] ^ 1 if fault.value is None else fault.value
-            self._send(bytes(damaged))
-        elif fault.kind == "garbage":
-            self._send(fault.data + reply)
-        elif fault.kind == "torn":
-            self._send(reply[:fault.keep])
-        elif fault.kind == "disconnect":
+        if fault is not None and fault.kind == "disconnect":
             self._disconnect()
-        # "drop": no reply at all
+            return
+        self._send(reply if fault is None else fault.damage(reply, previous))
 
     # --- the transport --------------------------------------------------------------------
 
@@ -478,6 +524,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, help="seed of the reward noise")
     parser.add_argument("--boot-time", type=float, default=0.0,
                         help="seconds to ignore commands after a start or connect (an Arduino)")
+    parser.add_argument("--v1-only", action="store_true",
+                        help="speak only protocol v1, like the paper's robot (no hello reply)")
     parser.add_argument("--verbose", action="store_true", help="print every command")
     args = parser.parse_args(argv)
     if args.recorded:
@@ -498,7 +546,8 @@ def main(argv: list[str] | None = None) -> int:
         robot = VirtualRobot(world, transport=transport, host=args.host, port=args.tcp or 0,
                              move_time=args.move_time, noise=args.noise, surface=args.surface,
                              invert_encoder=args.invert_encoder, seed=args.seed,
-                             start=args.start, boot_time=args.boot_time, link=args.link)
+                             start=args.start, boot_time=args.boot_time, link=args.link,
+                             v1_only=args.v1_only)
     except ValueError as error:
         parser.error(str(error))
     with robot:

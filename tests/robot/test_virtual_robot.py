@@ -117,8 +117,8 @@ def test_bad_settings_and_fault_options_are_explained():
         robot.inject("explode")
     with pytest.raises(ValueError, match="unknown fault option.*bite"):
         robot.inject("corrupt", bite=3)
-    with pytest.raises(ValueError, match="byte must be between 0 and 4"):
-        robot.inject("corrupt", byte=5)
+    with pytest.raises(ValueError, match="byte must be between 0 and 7"):
+        robot.inject("corrupt", byte=8)
 
 
 def _start_command_line(*args):
