@@ -352,7 +352,10 @@ int main(int argc, char **argv)
 
     double start = now_us();
     for (;;) {
-        for (int i = 0; i < 2000; i++) {
+        /* Run 0.5 ms of simulated time (a sleeping firmware gets there in a few steps),
+         * then look at stdin and the wall clock. */
+        avr_cycle_count_t until = avr->cycle + avr_usec_to_cycles(avr, 500);
+        while (avr->cycle < until) {
             int state = avr_run(avr);
             if (state == cpu_Done || state == cpu_Crashed)
                 die("the firmware stopped or crashed");
@@ -362,7 +365,7 @@ int main(int argc, char **argv)
             /* Never faster than speed x the wall clock, and after a stall (this process was
              * not scheduled) no sprint to catch up: bytes written together stay together. */
             double ahead = (double)avr_us(avr->cycle) / speed - (now_us() - start);
-            if (ahead > 1000)
+            if (ahead > 200)
                 usleep((useconds_t)ahead);
             else if (ahead < -2000)
                 start = now_us() - (double)avr_us(avr->cycle) / speed - 2000;
