@@ -34,8 +34,16 @@ from crawlerlib.lessons.experiments import (
     sweep_table,
 )
 from crawlerlib.lessons.floor_check import check_floor_settings
-from crawlerlib.lessons.floors import FloorRuns, changing_floors, floor_table
+from crawlerlib.lessons.floors import (
+    FloorRuns,
+    changing_floors,
+    exploration_table,
+    floor_table,
+    spread,
+    subset,
+)
 from crawlerlib.lessons.loop_check import check_learning_loop, reference_learn, reference_walk
 from crawlerlib.lessons.model_check import check_reward_model
+from crawlerlib.lessons.optimism_check import check_initial_value, optimism_experiment, optimism_table
 from crawlerlib.lessons.pictures import Picture, filmstrip, line_picture, robot_picture, surface_plot, tile
 from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid

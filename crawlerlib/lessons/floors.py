@@ -30,7 +30,8 @@ class FloorRuns:
         states: ``(runs,)`` each run's last cell.
         floors: the worlds in the order the robot walked on them.
         steps_per_floor: how many steps each floor lasted.
-        alpha, epsilon: ``(runs,)`` each run's settings.
+        alpha, epsilon, sigma, temperature: ``(runs,)`` each run's settings (σ is NaN
+            unless the run explored by VDBE, the temperature NaN unless by Softmax).
         epsilons: ``(runs, S)`` each run's ε per state at the end (VDBE; else the constant ε).
     """
 
@@ -42,6 +43,8 @@ class FloorRuns:
     alpha: np.ndarray
     epsilon: np.ndarray
     epsilons: np.ndarray
+    sigma: np.ndarray
+    temperature: np.ndarray
 
     def mean_reward(self, alpha: float | None = None, epsilon: float | None = None) -> float:
         """The mean online reward of the runs with these settings (default: all runs)."""
@@ -69,7 +72,7 @@ class FloorRuns:
 def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
                     gamma: float = 0.9, epsilon=0.1, noise: float = 0.0,
                     seeds: int = 20, Q0=None, start=None, initial: float = 0.0,
-                    sigma: float | None = None) -> FloorRuns:
+                    sigma=None, temperature=None) -> FloorRuns:
     """Q-learning runs that walk on each of ``floors`` in turn, ``steps_per_floor`` steps each.
 
     Args:
@@ -85,9 +88,12 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
             default ``initial`` everywhere.
         start: the start cell (default: the first floor's start).
         initial: the starting value of every entry when there is no ``Q0``.
-        sigma: explore by VDBE (:class:`crawlerlib.VDBE`) with this σ instead of a
-            constant ε: every state's ε starts at ``epsilon`` and follows the value
-            changes there, with δ = 1/4.
+        sigma: explore by VDBE (:class:`crawlerlib.VDBE`) with this σ (a number or a
+            list, combined like α and ε) instead of a constant ε: every state's ε starts
+            at ``epsilon`` and follows the value changes there, with δ = 1/4.
+        temperature: explore by Softmax (:class:`crawlerlib.Softmax`) with this
+            temperature (a number or a list) instead: every move is drawn with
+            P(a) ∝ exp(Q(s, a) / T) among the possible ones; ε is not used.
     """
     worlds = [as_gridworld(f) for f in floors]
     if not worlds:
@@ -101,14 +107,21 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
     gamma = check_number("gamma", gamma, 0.0, 1.0, high_open=True)
     noise = check_number("noise", noise, 0.0)
     per_setting = check_int("seeds", seeds, 1, 10_000)
-    settings = np.array([(a, e) for a in alphas for e in epsilons for _ in range(per_setting)])
+    sigmas = [np.nan] if sigma is None else \
+        [check_number("sigma", x, 0.0, low_open=True) for x in np.atleast_1d(sigma).tolist()]
+    temperatures = [np.nan] if temperature is None else \
+        [check_number("temperature", x, 0.0, low_open=True) for x in np.atleast_1d(temperature).tolist()]
+    if sigma is not None and temperature is not None:
+        raise ValueError("give sigma (VDBE) or temperature (Softmax), not both")
+    settings = np.array([(a, e, x, t) for a in alphas for e in epsilons for x in sigmas
+                         for t in temperatures for _ in range(per_setting)])
     runs = len(settings)
-    alpha, epsilon = settings[:, 0], settings[:, 1]
+    alpha, epsilon, sigma_run, temp_run = settings.T
+    vdbe, softmax = sigma is not None, temperature is not None
     valid = worlds[0].valid
     successor = worlds[0].successor
     n_states = valid.shape[0]
     Q = np.full((runs, n_states, 4), float(check_number("initial", initial)))
-    vdbe = None if sigma is None else check_number("sigma", sigma, 0.0, low_open=True)
     eps_state = np.repeat(epsilon[:, None], n_states, axis=1)
     if Q0 is not None:
         table = np.asarray(getattr(Q0, "values", Q0), dtype=float)
@@ -118,7 +131,8 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
     first = worlds[0]
     s0 = first.state_index(start) if start is not None else first.start[0] * first.cols + first.start[1]
     state = np.full(runs, s0, dtype=np.int64)
-    rng = np.random.default_rng(np.random.SeedSequence([per_setting, len(alphas), len(epsilons), 2010]))
+    rng = np.random.default_rng(np.random.SeedSequence([per_setting, len(alphas), len(epsilons),
+                                                        len(sigmas), len(temperatures), 2010]))
     rewards = np.zeros((runs, steps_per_floor * len(worlds)))
     index = np.arange(runs)
     for f, world in enumerate(worlds):
@@ -127,21 +141,27 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
             mask = valid[state]
             values = np.where(mask, Q[index, state], -np.inf)
             best = values == values.max(axis=1, keepdims=True)
-            explore = rng.random(runs) < (epsilon if vdbe is None else eps_state[index, state])
-            pool = np.where(explore[:, None], mask, best)
-            noise_draw = rng.random((runs, 4)) * pool
-            action = noise_draw.argmax(axis=1)                  # uniform among the pool
+            if softmax:
+                weights = np.exp((values - values.max(axis=1, keepdims=True)) / temp_run[:, None])
+                cumulative = np.cumsum(weights, axis=1)
+                draw = rng.random(runs) * cumulative[:, -1]
+                action = np.minimum((cumulative < draw[:, None]).sum(axis=1), 3)
+            else:
+                explore = rng.random(runs) < (eps_state[index, state] if vdbe else epsilon)
+                pool = np.where(explore[:, None], mask, best)
+                action = (rng.random((runs, 4)) * pool).argmax(axis=1)   # uniform among the pool
             reward = table[state, action] + noise * rng.standard_normal(runs)
             nxt = successor[state, action]
             target = reward + gamma * np.where(valid[nxt], Q[index, nxt], -np.inf).max(axis=1)
             change = alpha * (target - Q[index, state, action])                   # α per run
             Q[index, state, action] += change
-            if vdbe is not None:
-                pull = np.tanh(np.abs(change) / (2 * vdbe))   # = (1 − e^(−|Δ|/σ)) / (1 + e^(−|Δ|/σ))
+            if vdbe:
+                pull = np.tanh(np.abs(change) / (2 * sigma_run))   # = (1 − e^(−|Δ|/σ)) / (1 + e^(−|Δ|/σ))
                 eps_state[index, state] = 0.25 * pull + 0.75 * eps_state[index, state]
             rewards[:, f * steps_per_floor + t] = reward
             state = nxt
-    return FloorRuns(rewards, Q, state, worlds, steps_per_floor, alpha, epsilon, eps_state)
+    return FloorRuns(rewards, Q, state, worlds, steps_per_floor, alpha, epsilon, eps_state, sigma_run,
+                     temp_run)
 
 
 def floor_table(runs: FloorRuns, *, block: int = 500, frozen=None, best: float | None = None) -> str:
@@ -186,3 +206,38 @@ def floor_table(runs: FloorRuns, *, block: int = 500, frozen=None, best: float |
     lines.append(f"(mean reward per step over the runs in each block of {block} steps; "
                  f"{int(keep.sum())} runs per line)")
     return "\n".join(lines)
+
+
+def exploration_table(groups: dict, best: float) -> str:
+    """One line per exploration setting: how the runs ended and what they earned on the way.
+
+    Args:
+        groups: ``{label: FloorRuns}`` (e.g. one VDBE σ or one ε per entry).
+        best: the best gait's reward per step on the (last) floor.
+    """
+    width = max([len("setting")] + [len(label) for label in groups])
+    head = f"{'setting':<{width}} | runs | best gait | within 5 % | forward | reward/step on the way"
+    lines = [head, "-" * len(head)]
+    for label, runs in groups.items():
+        gaits = np.array([g.reward_per_step for g in runs.final_gaits()])
+        lines.append(f"{label:<{width}} | {len(gaits):>4} | {np.mean(gaits >= best - 1e-9):>9.0%} | "
+                     f"{np.mean(gaits >= 0.95 * best - 1e-9):>10.0%} | {np.mean(gaits > 1e-9):>7.0%} | "
+                     f"{runs.rewards.mean():>8.2f}")
+    return "\n".join(lines)
+
+
+def spread(groups: dict, best: float) -> tuple[float, float, float, float]:
+    """(lowest, highest share of runs ending within 5 % of the best gait; lowest, highest
+    reward per step on the way) over the settings of ``groups``."""
+    shares = [np.mean([g.reward_per_step >= 0.95 * best - 1e-9 for g in r.final_gaits()])
+              for r in groups.values()]
+    earned = [float(r.rewards.mean()) for r in groups.values()]
+    return float(min(shares)), float(max(shares)), min(earned), max(earned)
+
+
+def subset(runs: FloorRuns, keep: np.ndarray) -> FloorRuns:
+    """The runs where ``keep`` is true (e.g. ``runs.epsilon == 0.1``)."""
+    keep = np.asarray(keep, dtype=bool)
+    return FloorRuns(runs.rewards[keep], runs.Q[keep], runs.states[keep], runs.floors,
+                     runs.steps_per_floor, runs.alpha[keep], runs.epsilon[keep], runs.epsilons[keep],
+                     runs.sigma[keep], runs.temperature[keep])

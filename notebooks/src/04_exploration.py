@@ -3,13 +3,16 @@
 # %% [markdown]
 # # Lesson 04 — Exploration: why the robot gets stuck, and how to help it
 #
-# **Time:** about 60 minutes.
+# **Time:** about 60 minutes (ε-greedy: 10, ε = 0, the ε sweep and decay: 10, optimistic
+# starts: 15, Softmax: 10, VDBE: 10, the human trainer: 5).
 #
 # **You will**
 # - write ε-greedy action selection and check it against the classic bugs;
 # - see a robot that never explores (ε = 0) settle in a worse gait, and measure over many
-#   seeds how much exploring helps;
-# - try decaying ε and Softmax exploration;
+#   seeds how much exploring helps; try decaying ε;
+# - find the optimistic starting value that lets a greedy robot learn to walk in the lab's
+#   300 actions (about 30 seconds), and explain why a far higher one is slower;
+# - try Softmax, and VDBE — the Teachingbox's own exploration, one ε per state;
 # - guide the robot yourself, as the human trainer, into states it would not find alone.
 #
 # A learner only learns about the moves it makes. If it always takes the move that looks
@@ -112,8 +115,61 @@ for rate in (0.001, 0.005):
 # (0.005: below 0.1 after about 320 steps) the robot stops exploring before it has found
 # the best gait and ends up almost as stuck as the greedy one. In the dashboard you can
 # lower ε by hand, when *you* think the robot has seen enough.
+
+# %% [markdown]
+# ## 4. Optimism: let the values do the exploring
 #
-# ## 4. Softmax
+# There is another way to make a greedy robot try things: start every Q-value *high*.
+# A move the robot has not tried then looks better than every move it knows, so it tries
+# it; each try brings that value down towards the truth (Sutton & Barto §2.6, "optimistic
+# initial values"). No random moves are needed at all.
+#
+# The paper's robot learned a forward gait in about 30 seconds. Here is that lab: the
+# recorded robot with the sensor noise of a real encoder (σ = 1.5 ticks), 300 actions of
+# 0.1 s each, Q-learning with α = 1 (trust each reading), γ = 0.9 and **ε = 0**. Only the
+# starting value of the Q-table is yours.
+#
+# ### Exercise 2 — a starting value that makes 300 actions enough
+#
+# Think before you try: what are the values of this robot worth once it walks well?
+# (Lesson 02: a gait that earns ρ per step is worth about ρ / (1 − γ).) What happens if
+# every untried move starts far below that — or far above? Set `my_initial`; the check
+# runs your value over 200 seeds and compares it with others.
+
+# %% tags=["exercise"]
+### BEGIN SOLUTION: my_initial = ...
+my_initial = 40
+### END SOLUTION
+
+# %%
+cl.lessons.check_initial_value(my_initial)
+
+# %% [markdown]
+# Now the whole picture — every starting value the check compared, 200 seeds each:
+
+# %%
+lab = cl.lessons.optimism_experiment(list(cl.lessons.optimism_check.INITIALS))
+print(f"{'initial':>8} | walks forward after 300 actions | gait per step")
+for initial, (forward, gait) in cl.lessons.optimism_table(lab).items():
+    print(f"{initial:>8g} | {forward:>30.0%} | {gait:>12.2f}")
+print(f"300 actions × 0.1 s = {300 * 0.1:.0f} s; the best gait earns {best.reward_per_step:.2f} per step, "
+      f"worth about {best.reward_per_step / (1 - 0.9):.0f} at γ = 0.9")
+
+# %% [markdown]
+# **Explain** (in a sentence or two, in a cell of your own): why do starting values far
+# above the true ones make the robot *slower* to walk, although it explores more? What
+# does a starting value Q₀ make the greedy robot look for? (Hint: a move that earns r and
+# leads to moves still at Q₀ is worth about r + γ·Q₀.)
+
+# %% [markdown] tags=["solution"]
+# *For the teacher:* an untried move keeps the value Q₀, a tried one about r + γ·Q₀; the
+# greedy robot leaves a gait as long as its moves earn less than about (1 − γ)·Q₀ per step,
+# so Q₀ sets the robot's aspiration. Far above the true values (the table above prints
+# what the best gait is worth), every move must be tried many times before its value has
+# come down — the 300 actions are spent trying, not walking.
+
+# %% [markdown]
+# ## 5. Softmax
 #
 # ε-greedy explores blindly: a random move may be one the robot already knows is terrible.
 # **Softmax** explores in proportion to how good moves look:
@@ -122,7 +178,7 @@ for rate in (0.001, 0.005):
 #
 # The *temperature* T sets how greedy it is: T → 0 is greedy, a large T nearly random.
 #
-# ### Exercise 2 — Softmax probabilities
+# ### Exercise 3 — Softmax probabilities
 #
 # Write `softmax_probabilities(q_values, temperature)`, returning an array of the four
 # probabilities. (Mind large Q-values: `np.exp(1000)` overflows. Subtracting the largest
@@ -143,31 +199,84 @@ cl.lessons.check_softmax(softmax_probabilities)
 
 # %% [markdown]
 # T is measured in the same unit as Q — here ticks, and the crawler's Q-values are tens of
-# ticks. Try three temperatures, 10 seeds each, with the library's `cl.Softmax`:
-
-# %% tags=["nbval-ignore-output"]
-results = {}
-for temperature in cl.lessons.progress([1.0, 10.0, 50.0], desc="temperatures"):
-    gaits = []
-    for seed in range(10):
-        Q = cl.QTable(world)
-        agent = cl.Agent(cl.Softmax(Q, temperature=temperature, seed=seed))
-        agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-        cl.Experiment(agent, world, steps=2000, seed=seed).run()
-        gaits.append(cl.greedy_cycle(Q, world).reward_per_step)
-    results[temperature] = gaits
+# ticks. **Predict**: which of T = 1, 10 and 50 behaves most like ε = 0? Then try them,
+# 100 seeds each, 2000 steps, α = 0.5 (the runs draw their moves as `cl.Softmax` does,
+# all seeds at once):
 
 # %%
-for temperature, gaits in results.items():
-    found = sum(g >= best.reward_per_step - 1e-9 for g in gaits)
-    print(f"T = {temperature:>4g}: best gait in {found:>2} of {len(gaits)} runs")
+temperatures = cl.lessons.changing_floors([world], steps_per_floor=2000, alpha=0.5,
+                                          temperature=[1.0, 10.0, 50.0], seeds=100)
+print(cl.lessons.exploration_table(
+    {f"Softmax T = {t:g}": cl.lessons.subset(temperatures, temperatures.temperature == t)
+     for t in (1.0, 10.0, 50.0)}, best.reward_per_step))
 
 # %% [markdown]
-# With T = 1 the differences between Q-values (tens of ticks) are huge compared with T,
-# so Softmax is practically greedy and gets stuck like ε = 0. With T = 50 it explores a
-# lot — but mostly among moves that are not terrible.
+# When the differences between Q-values (tens of ticks) are large compared with T, the
+# best-looking move wins nearly every draw: Softmax is then practically greedy. A large T
+# explores — but more among the moves that look good than among those known to be bad.
+
+# %% [markdown]
+# ## 6. VDBE: explore where the values still change
 #
-# ## 5. The human trainer shows the way
+# One ε for the whole robot is a compromise: states whose values have long settled still
+# get random moves, and states the robot hardly knows get too few. The Teachingbox's own
+# method, **VDBE** (value-difference based exploration, Tokic 2010), gives every state its
+# own ε(s) and drives it by how much learning still changes the values there: after each
+# step, with Δ the change of the value just updated,
+#
+# $$\varepsilon(s) \leftarrow \delta \cdot \frac{1 - e^{-|\Delta|/\sigma}}{1 + e^{-|\Delta|/\sigma}} + (1 - \delta)\,\varepsilon(s)$$
+#
+# with δ = 1/4 (one over the number of actions). Where Δ stays near 0 the robot stops
+# exploring; where the values move — at the start, or after the ground changed — it
+# explores again. σ, in ticks, says how big a change counts. `cl.VDBE` is a policy and an
+# observer at once (it must see the values change). Watch ε at the robot's state on the
+# simulator, tar until step 1500, then grass:
+
+# %%
+ground = cl.CrawlerSim(surface_change_at=1500)
+Q = cl.QTable(ground)
+vdbe = cl.VDBE(Q, sigma=1.0, seed=0)
+agent = cl.Agent(vdbe)
+agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
+agent.add_observer(vdbe)
+run = cl.Experiment(agent, ground, steps=3000, seed=0)
+at_state = []
+run.add_step_observer(lambda experiment, record: at_state.append(vdbe.epsilon_of(ground.state)))
+walked = run.run()
+for start in range(0, 3000, 500):
+    print(f"steps {start + 1:>4}–{start + 500}: mean ε(s) {sum(at_state[start:start + 500]) / 500:.3f}, "
+          f"reward per step {walked.rewards[start:start + 500].mean():.2f}")
+
+# %% [markdown]
+# Does one ε per state make the setting less delicate? **Predict** first: which is less
+# sensitive to its knob over a factor of 100 — VDBE's σ or ε-greedy's ε? Then measure, on
+# the noisy recorded robot (σ = 1.5 ticks of noise), 2000 steps, α = 0.5, 100 seeds each:
+
+# %%
+noisy = cl.recorded_robot(noise=1.5)
+vdbe_runs = cl.lessons.changing_floors([noisy], steps_per_floor=2000, alpha=0.5, epsilon=1.0,
+                                       sigma=[0.1, 0.3, 1.0, 3.0, 10.0], seeds=100)
+by_sigma = {f"VDBE σ = {s:g}": cl.lessons.subset(vdbe_runs, vdbe_runs.sigma == s)
+            for s in (0.1, 0.3, 1.0, 3.0, 10.0)}
+eps_runs = cl.lessons.changing_floors([noisy], steps_per_floor=2000, alpha=0.5,
+                                      epsilon=[0.005, 0.015, 0.05, 0.15, 0.5], seeds=100)
+by_eps = {f"ε-greedy ε = {e:g}": cl.lessons.subset(eps_runs, eps_runs.epsilon == e)
+          for e in (0.005, 0.015, 0.05, 0.15, 0.5)}
+print(cl.lessons.exploration_table({**by_sigma, **by_eps}, best.reward_per_step))
+for name, groups in (("VDBE over σ 0.1–10", by_sigma), ("ε-greedy over ε 0.005–0.5", by_eps)):
+    low, high, worst, top = cl.lessons.spread(groups, best.reward_per_step)
+    print(f"{name:<26}: within 5 % of the best gait in {low:.0%}–{high:.0%} of the runs, "
+          f"{worst:.2f}–{top:.2f} per step on the way")
+
+# %% [markdown]
+# Compare the two ranges with your prediction. On this noisy robot the sensor noise itself
+# changes the values after every step, so a small σ takes the noise for "still learning"
+# and keeps exploring; a large σ stops exploring early. Whichever knob is less delicate
+# here, neither is free of tuning: what VDBE buys is that its ε *follows* the robot — as
+# the grass run above shows.
+
+# %% [markdown]
+# ## 7. The human trainer shows the way
 #
 # The greedy robot of section 2 was stuck because it never tried the good stroke in rows
 # 3–4. In the paper's lab a student can take over with the *Human trainer* buttons and
@@ -190,9 +299,12 @@ print("after a 23-move demonstration, the greedy robot walks:", cl.greedy_cycle(
 print(f"reward per step over its last 1000 steps: {history.rewards[-1000:].mean():.2f}")
 
 # %% [markdown]
-# Twenty-three moves of guidance did what thousands of random ones did not: the robot saw
-# the good stroke, its Q-values there became large, and greedy choices lead back to it.
-# (Over 30 seeds it happens every time — `tests/notebooks/test_lesson_claims.py` checks.)
+# Twenty-three moves of guidance did what the greedy robot never did alone in 2000 (the
+# ε = 0 line of the sweep above): it saw the good stroke, its Q-values there became large,
+# and greedy choices lead back to it. (Over 30 seeds it happens every time —
+# `tests/notebooks/test_lesson_claims.py` checks.) Random exploration finds the gait too —
+# look at the ε = 0.5 line — but pays for it with a random move every other step, for the
+# whole run; the demonstration costs 23 moves, once.
 # In the dashboard: choose the *Human trainer* tab, press the arrows (or W A S D), then
 # switch the policy back to Greedy or ε-greedy. *Record* keeps your demonstration, so
 # you can replay it into a fresh learner.
@@ -213,6 +325,9 @@ dashboard
 # - Exploring (ε > 0) finds the best gait more often, at the price of reward while
 #   learning; decaying ε too fast brings the problem back.
 # - Softmax explores by value; its temperature is in the units of Q.
+# - Optimistic starting values make a greedy robot explore; the starting value sets what
+#   it looks for, and far too high a value wastes the 300 actions on trying.
+# - VDBE gives every state its own ε, high where the values still change.
 # - A few guided moves from a human trainer can replace a lot of blind exploration.
 #
 # Next lesson: the real robot.

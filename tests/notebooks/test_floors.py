@@ -103,3 +103,27 @@ def test_its_vdbe_is_the_library_s_vdbe():
     agent.add_observer(vdbe)
     cl.Experiment(agent, world, steps=30, seed=0).run()
     assert np.allclose(runs.epsilons, vdbe.epsilons) and np.allclose(runs.Q[0], Q.values)
+
+
+def test_its_softmax_draws_by_value_and_only_possible_moves():
+    world = cl.GridWorld(1, 3, max_steps=None)
+    for cell, move, reward in (("A0", "RIGHT", 1.0), ("B0", "RIGHT", 2.0), ("B0", "LEFT", -3.0),
+                               ("C0", "LEFT", -1.0)):
+        world.set_reward(cell, move, reward)
+    Q0 = np.zeros((3, 4))
+    Q0[1] = [50.0, 50.0, 0.0, 1.0]            # UP and DOWN are impossible in B0, however good they look
+    runs = changing_floors([world], steps_per_floor=400, alpha=0.0, temperature=1.0, seeds=50, Q0=Q0)
+    r = runs.rewards
+    assert set(np.unique(r)) <= {1.0, 2.0, -3.0, -1.0}     # never an impossible move (reward 0)
+    share_right = (r == 2.0).sum() / ((r == 2.0).sum() + (r == -3.0).sum())
+    assert abs(share_right - np.e / (1 + np.e)) < 0.02
+
+
+def test_vdbe_and_softmax_settings_are_combined_and_kept():
+    floors = [cl.recorded_robot(noise=1.5)]
+    runs = changing_floors(floors, steps_per_floor=20, epsilon=1.0, sigma=[0.1, 1.0], seeds=3)
+    assert sorted(set(runs.sigma.tolist())) == [0.1, 1.0] and np.isnan(runs.temperature).all()
+    runs = changing_floors(floors, steps_per_floor=20, temperature=[1.0, 10.0], seeds=3)
+    assert sorted(set(runs.temperature.tolist())) == [1.0, 10.0] and np.isnan(runs.sigma).all()
+    with pytest.raises(ValueError, match="not both"):
+        changing_floors(floors, sigma=1.0, temperature=1.0)
