@@ -39,7 +39,7 @@ def test_settings_are_combined_and_seeded():
 
 
 def test_a_learner_on_a_changed_floor_finds_its_new_best_gait():
-    tar, grass = cl.CrawlerSim(), cl.CrawlerSim(surface="grass")
+    grass = cl.CrawlerSim(surface="grass")
     runs = changing_floors([grass], steps_per_floor=3000, alpha=0.5, epsilon=0.2, noise=0.0, seeds=20)
     best = cl.best_gait(grass).reward_per_step
     assert np.mean([g.reward_per_step >= best - 1e-9 for g in runs.final_gaits()]) >= 0.5
