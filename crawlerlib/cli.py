@@ -6,10 +6,12 @@ Learning headless, on the simulator or the robot, with a progress bar::
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --no-learn   # sim → robot
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --save q.npz  # learn on
 
-``--save`` refuses to replace a file it did not ``--load`` (a gait learned earlier would be
-lost) unless ``--overwrite`` is given. On the robot the Q-table is checkpointed every
-``--checkpoint-every`` steps and when a fault ends the run; ``--load`` the same file to go
-on after reconnecting.
+``--save`` is checked before a robot is connected (a file name in a folder that can be
+written), and refuses to replace a file it did not ``--load`` (a gait learned earlier would
+be lost) unless ``--overwrite`` is given. The Q-table is checkpointed every
+``--checkpoint-every`` steps and when the run ends: at the end, on a robot fault, on Ctrl+C
+or SIGTERM (the run stops after its current step and says where the table is), and, if a
+save fails anyway, into a rescue file whose name is printed. ``--load`` the file to go on.
 """
 
 from __future__ import annotations
@@ -17,8 +19,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
+from crawlerlib._cli_safety import StopOnSignals, save_problem
+from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.batch import ALGORITHMS
+
+#: Steps of history a run keeps (its report needs the last 100; a run of a million
+#: steps would otherwise keep them all in memory).
+HISTORY_LIMIT = 1000
+#: ``--checkpoint-every`` for a greedy run with ``--save``: only the final save.
+_ONLY_AT_THE_END = 2**62
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,9 +52,6 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--gamma", type=float, default=0.9, help="discount γ (0.9)")
     learn.add_argument("--epsilon", type=float, default=0.2, help="exploration rate ε (0.2)")
     learn.add_argument("--lam", type=float, default=0.8, help="λ of the trace learners (0.8)")
-    # Optimistic initial values make the robot try every move early: on the simulator
-    # α 0.5, ε 0.2, initial 40 hold the best gait after 300 steps in ~98 % of seeds
-    # (initial 0: ~27 %), measured with batch_run over 60 seeds.
     learn.add_argument("--initial", type=float, default=40.0,
                        help="initial Q-values (40: optimistic, so every move gets tried)")
     learn.add_argument("--seed", type=int, default=None, help="seed (reproducible runs)")
@@ -83,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except ValueError as error:  # a parameter out of range: say which, like argparse does
         parser.error(str(error))
+    except KeyboardInterrupt:  # Ctrl+C before a run began (a run handles its own)
+        print("interrupted before learning began: nothing to save", file=sys.stderr)
+        return 130
     return 2  # pragma: no cover - parser.error exits
 
 
@@ -91,6 +102,24 @@ def _check_learn_args(parser: argparse.ArgumentParser, args) -> None:
     if args.checkpoint_every < 1:
         parser.error(f"--checkpoint-every must be at least 1 (save every N steps), "
                      f"got {args.checkpoint_every}")
+    try:
+        check_int("--steps", args.steps, 1)
+        check_int("--episodes", args.episodes, 1)
+        check_number("--alpha", args.alpha, 0, 1, low_open=True)
+        check_number("--gamma", args.gamma, 0, 1)
+        check_number("--epsilon", args.epsilon, 0, 1)
+        check_number("--lam", args.lam, 0, 1)
+        check_number("--initial", args.initial)
+    except ValueError as error:
+        parser.error(str(error))
+    if args.gamma == 1:
+        parser.error("--gamma must be below 1 on the crawler: its episodes never end by "
+                     "themselves, so with γ = 1 the values of a forward gait grow without "
+                     "bound (try --gamma 0.9)")
+    if args.save is not None:
+        problem = save_problem(args.save)
+        if problem:
+            parser.error(problem)
     if args.save and os.path.exists(args.save) and not args.overwrite and not (
             args.load and os.path.exists(args.load) and os.path.samefile(args.load, args.save)):
         parser.error(f"{args.save} exists already and --save would replace it: to go on learning "
@@ -132,7 +161,7 @@ def _learner(name: str, Q, policy, args):
 
 def _learn(args) -> int:
     import crawlerlib as cl
-    from crawlerlib.learning.checkpoint import Checkpoint
+    from crawlerlib.learning.checkpoint import Checkpoint, SaveRescued
     from crawlerlib.robot.errors import RobotError
 
     try:
@@ -154,29 +183,75 @@ def _learn(args) -> int:
     if not args.no_learn:
         agent.add_observer(_learner(args.algorithm, Q, policy, args))
     experiment = cl.Experiment(agent, env, episodes=args.episodes, steps=args.steps,
-                               seed=args.seed, progress=not args.no_progress)
+                               seed=args.seed, progress=not args.no_progress,
+                               history_limit=HISTORY_LIMIT)
     checkpoint = None
-    if args.save and not args.no_learn:
-        checkpoint = Checkpoint(Q, args.save, every=args.checkpoint_every)
+    if args.save:
+        every = _ONLY_AT_THE_END if args.no_learn else args.checkpoint_every
+        checkpoint = Checkpoint(Q, args.save, every=every)
+    stopper = StopOnSignals(experiment)
     try:
-        if checkpoint is not None:
-            checkpoint.run(experiment)
-        else:
-            experiment.run()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SaveRescued)  # said below, in the CLI's words
+            with stopper:
+                _say_start(args, where, experiment)
+                if checkpoint is not None:
+                    checkpoint.run(experiment)
+                else:
+                    experiment.run()
+    except KeyboardInterrupt:  # a second signal while stopping
+        stopper.signal = stopper.signal or 2  # SIGINT
     except RobotError as error:
         print(f"error after {experiment.total_steps} steps: {error}", file=sys.stderr)
         if checkpoint is not None:
-            print(f"Everything learned so far is saved in {args.save}; after fixing the robot, "
-                  f"go on with --load {args.save} --save {args.save}", file=sys.stderr)
+            print(f"{_saved(checkpoint, args)} (after fixing the robot)", file=sys.stderr)
+        env.close()
+        return 1
+    except OSError as error:  # the save failed, and so did the rescue file
+        print(f"error: could not save the Q-table to {args.save}, nor to a rescue file: "
+              f"{error}", file=sys.stderr)
         env.close()
         return 1
     _report(args, env, where, Q, experiment)
-    if args.save and args.no_learn:
-        Q.save(args.save)
-    if args.save:
-        print(f"Q-table saved to {args.save}")
     env.close()
-    return 0
+    return _say_end(args, checkpoint, stopper, experiment)
+
+
+def _say_start(args, where: str, experiment) -> None:
+    """One line before the run (a test waits for it before it sends a signal)."""
+    what = "Running the greedy policy" if args.no_learn else f"Learning with {args.algorithm}"
+    keep = "stops and saves" if args.save else "stops (nothing is saved without --save)"
+    print(f"{what} on {where}: {experiment.remaining_steps()} steps at most; Ctrl+C {keep}.",
+          flush=True)
+
+
+def _saved(checkpoint, args) -> str:
+    """Where the table is, and how to go on from it."""
+    where = checkpoint.written_to
+    unsaved = "" if checkpoint.unsaved_steps == 0 else (
+        f" (but not the last {checkpoint.unsaved_steps} steps: a save was cut short)")
+    return (f"Everything learned so far is saved in {where}{unsaved}; go on with "
+            f"--load {where} --save {args.save}")
+
+
+def _say_end(args, checkpoint, stopper, experiment) -> int:
+    """Say where the table is; the exit status (128 + the signal after a stop signal)."""
+    status = 0
+    if checkpoint is not None and checkpoint.rescued is not None:
+        error = checkpoint.save_error
+        print(f"error: could not save the Q-table to {args.save} ({error.strerror or error}); "
+              f"it is saved in {checkpoint.rescued} instead: once {args.save} can be written, "
+              f"go on with --load {checkpoint.rescued} --save {args.save}", file=sys.stderr)
+        status = 1
+    if stopper.signal is not None:
+        saved = _saved(checkpoint, args) if checkpoint is not None else (
+            "Nothing was saved (no --save given).")
+        print(f"Stopped by {stopper.name} after {experiment.total_steps} steps. {saved}",
+              file=sys.stderr)
+        return 128 + stopper.signal
+    if status == 0 and checkpoint is not None:
+        print(f"Q-table saved to {args.save}")
+    return status
 
 
 def _report(args, env, where: str, Q, experiment) -> None:
@@ -184,11 +259,14 @@ def _report(args, env, where: str, Q, experiment) -> None:
 
     import crawlerlib as cl
 
-    rewards = experiment.history.rewards
+    steps = experiment.total_steps
     what = "Ran the greedy policy" if args.no_learn else f"Learned with {args.algorithm}"
-    tail = rewards[-100:]
-    print(f"{what} for {len(rewards)} steps on {where}: {np.mean(rewards):.2f} reward per step"
-          f" on average, {np.mean(tail):.2f} over the last {len(tail)} steps.")
+    if steps == 0:
+        print(f"{what} for 0 steps on {where}.")
+        return
+    tail = experiment.history.rewards[-100:]
+    print(f"{what} for {steps} steps on {where}: {experiment.total_reward / steps:.2f} reward "
+          f"per step on average, {np.mean(tail):.2f} over the last {len(tail)} steps.")
     if args.robot:
         gait = cl.greedy_cycle(Q, env.observed_gridworld(), start=env.state)
         print(f"Learned gait: {gait}  (rewards as observed on the robot)")

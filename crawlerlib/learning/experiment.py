@@ -133,6 +133,8 @@ class Experiment:
         self.episode = 0
         self.step_in_episode = 0
         self.total_steps = 0
+        #: The sum of every reward so far (also of the steps the history no longer keeps).
+        self.total_reward = 0.0
         self.episode_rewards: list[float] = []
         self._episode_reward = 0.0
         self._need_reset = True
@@ -207,6 +209,7 @@ class Experiment:
             self.step_in_episode += 1
             self.total_steps += 1
             self._episode_reward += transition.reward
+            self.total_reward += transition.reward
             epsilon = getattr(self.agent.policy, "epsilon", np.nan)
             self.history.append(self.episode, transition, td_error, epsilon)
             record = StepRecord(self.episode, self.step_in_episode, transition, td_error)
