@@ -12,6 +12,7 @@ from crawlerlib.lessons.checks import (
     Verdict,
     check_answer,
     check_bellman_sweep,
+    check_cycle_value,
     check_epsilon_greedy,
     check_gait,
     check_greedy_action,

@@ -284,12 +284,14 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
     One sweep of value iteration: for every state ``s``,
     ``new_V[s] = max over possible a of rewards[s, a] + gamma * V[successor[s, a]]``.
     Catches a fixed or missing γ, ``min``/``mean`` instead of ``max``, impossible
-    moves counted, ``V[s]`` instead of ``V[s']``, updating ``V`` in place, and
-    returning the Q-values instead of V.
+    moves counted, ``V[s]`` instead of ``V[s']`` and returning the Q-values instead
+    of V. An in-place sweep (Gauss–Seidel: each new value is used at once by the
+    states after it, Sutton & Barto §4.1) is correct too, and is named as such.
     """
     name = "bellman_sweep"
 
     def body():
+        in_place = False
         for gamma in (0.5, 0.0, 0.9):
             V, rewards, successor, valid = _bellman_case()
             V_before = V.copy()
@@ -307,6 +309,10 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
             if got.shape != expected.shape:
                 raise _wrong(name, case, f"an array of shape {expected.shape}", got,
                              "return one new value per state.")
+            if not np.allclose(got, expected) and \
+                    np.allclose(got, _in_place_sweep(V_before, rewards, successor, valid, gamma)):
+                in_place = True
+                continue
             if not np.allclose(got, expected):
                 hint = _diagnose(got, {
                     "you used gamma = 0.9 whatever gamma was passed: use the `gamma` argument.":
@@ -325,9 +331,6 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
                     "you used V of the *current* state: the future value is V[successor[s, a]], "
                     "the state the move leads to.":
                         _sweep(V_before, rewards, successor, valid, gamma, next_v=False),
-                    "you overwrote V while sweeping, so later states saw new values: compute "
-                    "every new value from the old V (build a new array).":
-                        _in_place_sweep(V_before, rewards, successor, valid, gamma),
                     "you left out the reward: Q(s, a) = rewards[s, a] + gamma * V(s').":
                         _sweep(V_before, np.zeros_like(rewards), successor, valid, gamma),
                 }, "for each state: for each possible action, reward plus gamma times the value "
@@ -336,7 +339,12 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
             if not np.array_equal(V, V_before):
                 raise _wrong(name, case, "V unchanged (a new array returned)", V,
                              "don't change the V you were given: make a new array for the new values.")
-        return ["new V(s) = max over possible a of [ R(s, a) + γ · V(s') ]."]
+        notes = ["new V(s) = max over possible a of [ R(s, a) + γ · V(s') ]."]
+        if in_place:
+            notes.append("yours is an in-place (Gauss–Seidel) sweep: each new value is used at once "
+                         "by the states after it. That is correct too (Sutton & Barto §4.1), and it "
+                         "often needs fewer sweeps — the next cells count them.")
+        return notes
 
     return _report(name, body, "02")
 
@@ -376,6 +384,52 @@ def check_smallest_gamma(gamma, world, best=None, step: float = 0.05, start="A0"
             hint = (f"with γ = {g:g} the greedy gait is {gait};"
                     " the robot is still too near-sighted: try higher values.")
         raise _wrong(name, f"γ on a grid of {step:g}", answer, g, hint)
+
+    return _report(name, body, "02")
+
+
+def _cycle_value(rewards, gamma, *, repeat=True, offset=0):
+    n = len(rewards)
+    once = sum(gamma ** (i + offset) * r for i, r in enumerate(rewards))
+    return once / (1 - gamma ** n) if repeat else once
+
+
+def check_cycle_value(fn: Callable) -> Verdict:
+    """Check ``cycle_value(rewards, gamma) -> V``: the discounted value of walking a cycle for ever.
+
+    ``rewards`` are the rewards of one round, in order, starting now: the value is
+    ``Σ_k γ^k r_(k mod n)`` = ``(Σ_i γ^i r_i) / (1 − γⁿ)``. Catches one round only (the
+    robot repeats the cycle), no discount, ``γ^(i+1)`` instead of ``γ^i``, and the
+    approximation ``ρ / (1 − γ)`` (ρ the mean reward per step), which is exact only
+    when every reward is the same.
+    """
+    name = "cycle_value"
+    cases = [([17.0, 20.0, -6.0, -8.0], 0.9), ([10.0, -15.0], 0.5), ([5.0], 0.0), ([-8.0, 19.0], 0.5),
+             ([4.0, 4.0], 0.99)]
+
+    def body():
+        for rewards, gamma in cases:
+            case = f"rewards of one round = {rewards}, gamma = {gamma:g}"
+            got = _number(name, case, _call(name, fn, case, list(rewards), gamma))
+            want = _cycle_value(rewards, gamma)
+            if not np.isclose(got, want, rtol=1e-6, atol=1e-6):
+                mean = float(np.mean(rewards))
+                hint = _diagnose(got, {
+                    "that is ρ / (1 − γ), with ρ the mean reward per step: a good approximation when "
+                    "γ is close to 1, but the exact value counts the first moves more than the later "
+                    "ones. Add up γ^k · r for the moves in order.": mean / (1 - gamma),
+                    "that is the value of one round only; the robot repeats the cycle for ever. Each "
+                    "round is worth γⁿ times the one before (n moves per round): a geometric series.":
+                        _cycle_value(rewards, gamma, repeat=False),
+                    "the first reward counts fully (γ⁰ = 1): use γ^k for the k-th move, k = 0, 1, …":
+                        _cycle_value(rewards, gamma, offset=1),
+                    "the rewards must be discounted: multiply the k-th by γ^k.":
+                        sum(rewards) / (1 - gamma) if gamma < 1 else float("nan"),
+                    "divide one round's discounted sum by (1 − γⁿ), not by (1 − γ): a round has n moves.":
+                        _cycle_value(rewards, gamma, repeat=False) / (1 - gamma),
+                }, "V = Σ over k ≥ 0 of γ^k · r_(k mod n): one round's Σ γ^i r_i, divided by (1 − γⁿ).")
+                raise _wrong(name, case, want, got, hint, secret=True)
+        return ["V = (Σ_i γ^i r_i) / (1 − γⁿ): for γ close to 1 about ρ / (1 − γ)."]
 
     return _report(name, body, "02")
 

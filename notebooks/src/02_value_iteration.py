@@ -3,14 +3,16 @@
 # %% [markdown]
 # # Lesson 02 — Value iteration: planning the best gait
 #
-# **Time:** about 60 minutes.
+# **Time:** about 45 minutes (one sweep: 15, sweep after sweep: 5, values to a gait: 5,
+# the value of a gait: 10, near- and far-sighted robots: 10).
 #
 # **You will**
 # - write one *Bellman sweep* yourself and check it;
 # - watch value iteration sweep by sweep until the values settle;
 # - read the greedy policy off the values, and the gait it walks;
-# - see how the discount factor γ makes the robot near-sighted or far-sighted, and find
-#   the smallest γ that still finds the best gait.
+# - compare sweeps that use the old values with sweeps that use each new value at once;
+# - write the value of walking a gait for ever, relate it to the gait's reward per step
+#   ρ and to ρ / (1 − γ), and explain why a near-sighted robot settles where it does.
 #
 # In lesson 01 you built a *model* of the robot's rewards: a table with a reward for
 # every move. With a model you do not have to try anything on the robot: you can
@@ -59,8 +61,10 @@ for a in cl.Action:
 # (one number per state) and returns a **new** array: for every state `s`, the best over
 # the *possible* actions of `rewards[s, a] + gamma * V[successor[s, a]]`.
 #
-# Two loops (over states, over the four actions) are fine. Compute every new value from
-# the *old* `V` — don't change `V` while you sweep.
+# Two loops (over states, over the four actions) are fine. You may compute every new
+# value from the *old* `V` (a new array), or overwrite `V[s]` as you go, so that later
+# states already see the new values — both are value iteration; the check says which
+# one you wrote.
 
 # %% tags=["exercise"]
 def bellman_sweep(V, rewards, successor, valid, gamma):
@@ -74,6 +78,41 @@ def bellman_sweep(V, rewards, successor, valid, gamma):
 
 # %%
 cl.lessons.check_bellman_sweep(bellman_sweep)
+
+# %% [markdown]
+# The two kinds of sweep are called *Jacobi* (all from the old values) and *Gauss–Seidel*
+# (in place; Sutton & Barto §4.1). Which needs fewer sweeps until no value changes by more
+# than 10⁻⁶ on the robot's table? Predict, then count:
+
+# %%
+def count_sweeps(sweep, gamma=0.9, theta=1e-6, limit=1000):
+    V = [0.0] * world.n_states
+    for n in range(1, limit + 1):
+        new_V = sweep(list(V), rewards, successor, valid, gamma)
+        change = max(abs(a - b) for a, b in zip(new_V, V))
+        V = list(new_V)
+        if change < theta:
+            return n
+    return limit
+
+
+def jacobi(V, rewards, successor, valid, gamma):
+    return [max(rewards[s, a] + gamma * V[successor[s, a]] for a in range(4) if valid[s, a])
+            for s in range(len(V))]
+
+
+def gauss_seidel(V, rewards, successor, valid, gamma):
+    for s in range(len(V)):
+        V[s] = max(rewards[s, a] + gamma * V[successor[s, a]] for a in range(4) if valid[s, a])
+    return V
+
+
+for name, sweep in (("Jacobi (old values)", jacobi), ("Gauss–Seidel (in place)", gauss_seidel),
+                    ("yours", bellman_sweep)):
+    try:
+        print(f"{name:<24} {count_sweeps(sweep):>4} sweeps")
+    except Exception as error:  # yours may not be written yet, or may raise
+        print(f"{name:<24} (could not count: {type(error).__name__})")
 
 # %% [markdown]
 # ## 2. Sweep after sweep
@@ -157,31 +196,88 @@ for gamma in (0.0, 0.5, 0.8, 0.9, 0.95):
     print(f"gamma = {gamma:<4}  {cl.greedy_cycle(Q, world, start='A0')}")
 
 # %% [markdown]
-# With γ = 0.5 the robot grabs the +10 of D4 → E4 and pays −15 to come back: a
-# *near-sighted* gait that walks **backwards** (−2.5 ticks per step). Getting back to the
-# good stroke in row 3 costs a few negative moves first, and a near-sighted robot never
-# thinks that far ahead. With γ = 0.9 it does.
+# The gaits differ, and so do their values. How are the two connected?
 #
-# ### Exercise 2 — how far-sighted must the robot be?
+# ### Exercise 2 — the value of a gait
 #
-# Find the **smallest** γ among 0, 0.05, 0.10, …, 0.95 whose greedy gait (from A0) is the
-# best gait. Use `cl.value_iteration`, `cl.greedy_cycle(Q, world, start="A0")` and compare
-# its `reward_per_step` with `best.reward_per_step`. Store the answer in `smallest_gamma`.
+# A robot that walks a cycle for ever collects its rewards r₀, r₁, …, r₍ₙ₋₁₎ over and
+# over, the k-th move discounted by γᵏ. Write `cycle_value(rewards, gamma)`: `rewards` is
+# the list of one round's rewards, in order, starting now; return the discounted sum of
+# walking it for ever. (An infinite sum — but each round is worth a fixed fraction of the
+# round before. Which fraction?)
 
 # %% tags=["exercise"]
+def cycle_value(rewards, gamma):
+    ### BEGIN SOLUTION
+    one_round = sum(gamma ** i * r for i, r in enumerate(rewards))
+    return one_round / (1 - gamma ** len(rewards))
+    ### END SOLUTION
+
+# %%
+value_ok = cl.lessons.check_cycle_value(cycle_value)
+
+# %% [markdown]
+# Now compare the exact value of a gait with ρ / (1 − γ), where ρ is the gait's reward
+# per step. Two gaits from D4: the best gait (reached from D4 by two moves left and one up
+# — they cost reward first) and the near-sighted D4 → E4 → D4:
+
+# %%
+if not value_ok:   # yours is not right yet: the library's value iteration gives the same numbers
+    def cycle_value(rewards, gamma):
+        return (sum(gamma ** i * r for i, r in enumerate(rewards))) / (1 - gamma ** len(rewards))
+
+
+def moves_of(cells):
+    return [rewards[world.state_index(a), cl.lessons.move_between(world, a, b)]
+            for a, b in zip(cells, cells[1:] + cells[:1])]
+
+
 best = cl.best_gait(world)
-### BEGIN SOLUTION: smallest_gamma = ...
-smallest_gamma = None
-for i in range(20):
-    gamma = i / 20
-    V, Q = cl.value_iteration(world, gamma=gamma)
-    if cl.greedy_cycle(Q, world, start="A0").reward_per_step >= best.reward_per_step - 1e-9:
-        smallest_gamma = gamma
-        break
+near = ["D4", "E4"]
+to_best = [("D4", "C4"), ("C4", "B4"), ("B4", "A4")]      # then A4 → A3 starts the best gait
+path = [rewards[world.state_index(a), cl.lessons.move_between(world, a, b)] for a, b in to_best]
+start = best.cells.index("A4")
+best_from_a4 = moves_of(best.cells[start:] + best.cells[:start])
+print(f"best gait: ρ = {best.reward_per_step:.2f}; D4 → E4 → D4: ρ = {cl.lessons.cycle_reward(world, near):.2f}")
+print(f"the path D4 → C4 → B4 → A4 earns {', '.join(f'{r:g}' for r in path)} before the best gait starts")
+print(f"{'γ':>5} | {'D4 ⇄ E4':>8} | {'ρ/(1−γ)':>8} | {'path + best gait':>16} | {'ρ/(1−γ)':>8}")
+for gamma in (0.5, 0.8, 0.9, 0.99):
+    near_v = cycle_value(moves_of(near), gamma)
+    far_v = sum(gamma ** i * r for i, r in enumerate(path)) + gamma ** len(path) * cycle_value(best_from_a4, gamma)
+    print(f"{gamma:>5} | {near_v:>8.1f} | {cl.lessons.cycle_reward(world, near) / (1 - gamma):>8.1f} | "
+          f"{far_v:>16.1f} | {best.reward_per_step / (1 - gamma):>8.1f}")
+
+# %% [markdown]
+# ### Exercise 3 — why does a near-sighted robot settle where it does?
+#
+# Read the table. Which sentence explains why value iteration with γ = 0.5 plans
+# D4 → E4 → D4, although it walks backwards?
+#
+# - (a) With γ = 0.5 the values are about ρ / (1 − γ), and D4 ⇄ E4 has the larger ρ.
+# - (b) With γ = 0.5 the value of a path is decided by its first few moves (γᵏ shrinks
+#   fast): D4 ⇄ E4 earns +10 at once, while the path to the best gait starts with moves
+#   that cost reward; the best gait's higher ρ only wins when γ is close to 1, where the
+#   value is about ρ / (1 − γ).
+# - (c) Value iteration has not converged at γ = 0.5.
+
+# %% tags=["exercise"]
+### BEGIN SOLUTION: near_sighted_because = ...
+near_sighted_because = "b"
 ### END SOLUTION
 
 # %%
-cl.lessons.check_smallest_gamma(smallest_gamma, world)
+cl.lessons.check_answer(near_sighted_because, "b", name="why near-sighted", lesson="02",
+                        choices=["a", "b", "c"],
+                        hints={"a": "compare the ρ of the two gaits printed above: which one is larger? "
+                                    "And does the table say V ≈ ρ / (1 − γ) at γ = 0.5?",
+                               "c": "value iteration converges for every γ < 1 (the changes shrink by "
+                                    "a factor γ per sweep); the plan at γ = 0.5 is its true answer."})
+
+# %% [markdown]
+# A value is a discounted sum, so it weighs the moves in front of the robot most. Only as
+# γ → 1 does the value of walking a gait approach ρ / (1 − γ), where only the reward per
+# step counts (Sutton & Barto §10.3: the average-reward view of a continuing task). A
+# near-sighted robot settles in the cycle whose *first* rewards are best from where it is.
 
 # %% [markdown]
 # ## What you have seen
@@ -189,7 +285,10 @@ cl.lessons.check_smallest_gamma(smallest_gamma, world)
 # - A model (the reward table) is enough to **plan**: value iteration needs no robot.
 # - One sweep applies the Bellman equation to every cell; sweeps repeat until the values
 #   stop changing, and the greedy policy of the values is the best gait.
-# - γ is not a detail: too small a γ plans a gait that walks backwards.
+# - Both kinds of sweep converge; the in-place one uses new values at once.
+# - A gait's value is a discounted sum that approaches ρ / (1 − γ) only as γ → 1; with a
+#   small γ the first moves decide, and the robot plans a near-sighted gait — here one
+#   that walks backwards.
 #
 # But the plan is only as good as the model. In lesson 03 the robot learns from its own
 # experience instead, without any table — by Q-learning.

@@ -96,7 +96,6 @@ BELLMAN_BUGS = {
     "invalid moves": (lambda V, R, S, M, g: (R + g * V[S]).max(axis=1), "impossible moves"),
     "V of s": (lambda V, R, S, M, g: np.where(M, R + g * V[:, None], -np.inf).max(axis=1),
                "*current* state"),
-    "in place": (in_place, "overwrote V"),
     "returns Q": (lambda V, R, S, M, g: np.where(M, R + g * V[S], -np.inf), "that is Q"),
     "no reward": (lambda V, R, S, M, g: np.where(M, g * V[S], -np.inf).max(axis=1),
                   "left out the reward"),
@@ -108,6 +107,19 @@ def test_bellman_sweep_passes_and_stubs(capsys):
     assert ok, out
     assert_not_done(capsys, checks.check_bellman_sweep)
     assert_not_done(capsys, checks.check_bellman_sweep, lambda *a: None)
+
+
+def test_an_in_place_gauss_seidel_sweep_is_right_and_named(capsys):
+    ok, out = run(capsys, checks.check_bellman_sweep, in_place)
+    assert ok and "Gauss–Seidel" in out, out
+
+    def on_a_copy(V, rewards, successor, valid, gamma):
+        return in_place(np.array(V, dtype=float), rewards, successor, valid, gamma)
+
+    ok, out = run(capsys, checks.check_bellman_sweep, on_a_copy)
+    assert ok and "Gauss–Seidel" in out, out
+    ok, out = run(capsys, checks.check_bellman_sweep, right_sweep)
+    assert ok and "Gauss–Seidel" not in out
 
 
 @pytest.mark.parametrize("bug", sorted(BELLMAN_BUGS))
@@ -373,3 +385,38 @@ def test_linear_value(capsys):
     assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[a, active].mean(), "averaged")
     assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[:, active].sum(), "every action")
     assert_fails(capsys, checks.check_linear_value, lambda w, active, a: w[active, a].sum(), "IndexError")
+
+
+# --- cycle_value (lesson 02) ----------------------------------------------------------------
+
+
+def right_cycle_value(rewards, gamma):
+    once = sum(gamma ** i * r for i, r in enumerate(rewards))
+    return once / (1 - gamma ** len(rewards))
+
+
+@pytest.mark.parametrize("fn, hint", [
+    (lambda r, g: sum(r) / len(r) / (1 - g), "ρ / (1 − γ)"),
+    (lambda r, g: sum(g ** i * x for i, x in enumerate(r)), "one round only"),
+    (lambda r, g: right_cycle_value(r, g) * g, "γ⁰ = 1"),
+    (lambda r, g: sum(g ** i * x for i, x in enumerate(r)) / (1 - g), "(1 − γⁿ)"),
+])
+def test_cycle_value_catches(capsys, fn, hint):
+    assert_fails(capsys, checks.check_cycle_value, fn, hint)
+
+
+def test_cycle_value_passes_and_stubs(capsys):
+    ok, out = run(capsys, checks.check_cycle_value, right_cycle_value)
+    assert ok, out
+    assert_not_done(capsys, checks.check_cycle_value)
+
+
+def test_cycle_value_agrees_with_value_iteration_on_the_robot():
+    robot = cl.recorded_robot()
+    best = cl.best_gait(robot)
+    for gamma in (0.9, 0.95):
+        V, _ = cl.value_iteration(robot, gamma=gamma, theta=1e-10)
+        cells = best.cells
+        moves = [robot.expected_rewards[robot.state_index(a), cl.lessons.move_between(robot, a, b)]
+                 for a, b in zip(cells, cells[1:] + cells[:1])]
+        assert np.isclose(right_cycle_value(moves, gamma), V[robot.state_index(cells[0])])
