@@ -6,6 +6,7 @@ fixed time: every wait polls a condition (the harness's state line) up to a dead
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 import queue
 import shutil
@@ -33,6 +34,8 @@ REQUIREMENTS = [
     ("/usr/include/simavr/sim_avr.h", "libsimavr-dev"),
     ("/usr/include/simavr/parts/uart_pty.h", "libsimavr-dev"),
     ("/usr/include/libelf.h", "libelf-dev"),
+    ("lib:simavr", "libsimavr-dev"),
+    ("lib:simavrparts", "libsimavrparts1"),
 ]
 
 
@@ -40,7 +43,12 @@ def missing_requirements() -> list[str]:
     """The Debian packages the firmware tests need that are not installed."""
     missing = []
     for thing, package in REQUIREMENTS:
-        found = Path(thing).exists() if thing.startswith("/") else shutil.which(thing)
+        if thing.startswith("lib:"):
+            found = ctypes.util.find_library(thing[4:])
+        elif thing.startswith("/"):
+            found = Path(thing).exists()
+        else:
+            found = shutil.which(thing)
         if not found and package not in missing:
             missing.append(package)
     return missing
