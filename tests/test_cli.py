@@ -128,12 +128,15 @@ def test_an_interrupted_run_saves_now_and_says_where(tmp_path, signum):
 
         reader = threading.Thread(target=read, daemon=True)
         reader.start()
-        if not started.wait(timeout=120):  # a safety net so a broken build cannot hang the suite
-            process.kill()
-            pytest.fail(f"the run never said it had started: {lines}")
-        reader.join()
-        process.send_signal(signum)
-        out, err = process.communicate(timeout=120)
+        try:
+            if not started.wait(timeout=120):  # a safety net: a broken build must not hang
+                pytest.fail(f"the run never said it had started: {lines}")
+            reader.join()
+            process.send_signal(signum)
+            out, err = process.communicate(timeout=120)
+        finally:
+            if process.poll() is None:
+                process.kill()
     name = signal.Signals(signum).name
     assert process.returncode == 128 + signum, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
@@ -149,7 +152,11 @@ def test_ctrl_c_before_the_run_begins_is_quiet(monkeypatch, capsys):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(crawler, "CrawlerSim", interrupted)
-    assert main([*LEARN]) == 130
+    try:
+        status = main([*LEARN])
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl+C before the run escaped as a KeyboardInterrupt")
+    assert status == 130
     err = capsys.readouterr().err
     assert "interrupted before learning began: nothing to save" in err
 
