@@ -21,38 +21,42 @@ STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SI
                      if hasattr(signal, name))
 
 
-def save_problem(path: str) -> str | None:
-    """Why the Q-table could not be saved to ``path``, in words; ``None`` if it can.
+def save_problem(path: str, flag: str = "--save", example: str = "q.npz") -> str | None:
+    """Why a file could not be written to ``path``, in words; ``None`` if it can.
 
     Checks the name, that it is not a folder or a device, that the folders above
     it are folders, and writes (and removes) a probe file in the nearest one that
     exists, which catches missing permissions and read-only disks alike.
+
+    Args:
+        path: the file given on the command line.
+        flag, example: the option's name and an example file name, for the message.
     """
     if not path:
-        return "--save needs a file name, e.g. --save q.npz"
+        return f"{flag} needs a file name, e.g. {flag} {example}"
     target = Path(path)
     try:
         if target.is_dir():
-            return (f"--save {path} is a folder: give a file in it, "
-                    f"e.g. --save {target / 'q.npz'}")
+            return (f"{flag} {path} is a folder: give a file in it, "
+                    f"e.g. {flag} {target / example}")
         if target.exists() and not target.is_file():
-            return f"--save {path} is not a regular file (a device or a pipe): give a file name"
+            return f"{flag} {path} is not a regular file (a device or a pipe): give a file name"
         folder = target.absolute().parent
         while not folder.exists() and folder != folder.parent:
             folder = folder.parent  # the folders that are missing are made when saving
         if not folder.is_dir():
-            return f"--save {path} cannot be made: {folder} is a file, not a folder"
+            return f"{flag} {path} cannot be made: {folder} is a file, not a folder"
     except OSError as error:
-        return f"--save {path} cannot be checked ({error.strerror or error}): choose another --save"
-    return _probe(folder, path)
+        return f"{flag} {path} cannot be checked ({error.strerror or error}): choose another {flag}"
+    return _probe(folder, path, flag)
 
 
-def _probe(folder: Path, path: str) -> str | None:
+def _probe(folder: Path, path: str, flag: str) -> str | None:
     try:
         fd, probe = tempfile.mkstemp(prefix=".crawlerlib-probe-", dir=folder)
     except OSError as error:
-        return (f"--save {path}: cannot write in the folder {folder} "
-                f"({error.strerror or error}): choose another --save")
+        return (f"{flag} {path}: cannot write in the folder {folder} "
+                f"({error.strerror or error}): choose another {flag}")
     os.close(fd)
     os.unlink(probe)
     return None

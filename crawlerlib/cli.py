@@ -1,4 +1,4 @@
-"""The command line: ``python -m crawlerlib ports`` and ``python -m crawlerlib learn``.
+"""The command line: ``python -m crawlerlib ports | learn | fit | grade``.
 
 Learning headless, on the simulator or the robot, with a progress bar::
 
@@ -76,6 +76,23 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--invert-encoder", action="store_true", help="negate the rewards")
     robot.add_argument("--reward-scale", type=float, default=1.0, help="multiply the rewards")
     learn.set_defaults(run=_learn)
+
+    fit = commands.add_parser("fit", help="fit the simulator's physics to a measured reward "
+                                          "table (system identification)")
+    fit.add_argument("table", metavar="TABLE",
+                     help="the measured table: a grid world .json or a Teachingbox .gridworld")
+    fit.add_argument("--save", metavar="FILE",
+                     help="save the fitted simulator here (JSON; cl.CrawlerSim.load reads it)")
+    fit.add_argument("--seed", type=int, default=0, help="seed of the search (0)")
+    fit.set_defaults(run=_fit)
+
+    grade = commands.add_parser("grade", help="grade a folder of submitted lesson notebooks "
+                                              "(runs the students' code)")
+    grade.add_argument("folder", metavar="FOLDER", help="the submitted .ipynb notebooks")
+    grade.add_argument("--csv", metavar="FILE", help="also write the grades as CSV")
+    grade.add_argument("--timeout", type=float, default=300.0,
+                       help="seconds each notebook may run in all (300)")
+    grade.set_defaults(run=_grade)
     return parser
 
 
@@ -87,6 +104,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--no-learn runs a saved policy: give it with --load FILE")
     if args.command == "learn":
         _check_learn_args(parser, args)
+    for flag, path, example in (("--save", getattr(args, "save", None), "sim.json"),
+                                ("--csv", getattr(args, "csv", None), "grades.csv")):
+        if args.command in ("fit", "grade") and path is not None:
+            problem = save_problem(path, flag, example)
+            if problem:  # before minutes of fitting or grading
+                parser.error(problem)
     try:
         return args.run(args)
     except ValueError as error:  # a parameter out of range: say which, like argparse does
@@ -131,6 +154,35 @@ def _ports(args) -> int:
     from crawlerlib.robot.ports import describe_ports
 
     print(describe_ports())
+    return 0
+
+
+def _fit(args) -> int:
+    from crawlerlib.worlds import fitting
+    from crawlerlib.worlds.gridworld_files import GridWorldFileError, load_gridworld
+
+    try:
+        table = load_gridworld(args.table)
+    except (OSError, GridWorldFileError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    result = fitting.fit_crawler(table, counts=None, seed=args.seed, progress=True)
+    print(result)
+    if args.save:
+        written = result.sim.save(args.save)
+        print(f"Fitted simulator saved to {written}; use it with cl.CrawlerSim.load({str(written)!r})")
+    return 0
+
+
+def _grade(args) -> int:
+    from crawlerlib.lessons import grading
+
+    print("Grading runs each student's code with your permissions (a fresh kernel per "
+          "notebook).", file=sys.stderr)
+    report = grading.grade_folder(args.folder, timeout=args.timeout)
+    print(report)
+    if args.csv:
+        print(f"Grades written to {report.write_csv(args.csv)}")
     return 0
 
 

@@ -192,3 +192,84 @@ def test_the_history_is_capped_and_the_report_still_counts_every_step(monkeypatc
     out = capsys.readouterr().out
     mean, tail = np.mean(experiment.all_rewards), np.mean(experiment.all_rewards[-100:])
     assert f"{mean:.2f} reward per step on average, {tail:.2f} over the last 100 steps" in out
+
+
+# --- fit and grade: thin commands over the library ----------------------------------------
+
+
+def test_fit_loads_the_table_fits_with_the_seed_and_saves_the_simulator(tmp_path, monkeypatch,
+                                                                      capsys):
+    fitting = pytest.importorskip("crawlerlib.worlds.fitting")
+    from crawlerlib.worlds.gridworld_files import save_gridworld
+
+    table = tmp_path / "robot.gridworld"
+    save_gridworld(cl.recorded_robot(), table)
+    calls = []
+
+    class Fitted:
+        sim = cl.CrawlerSim(noise=0.5)
+
+        def __str__(self):
+            return "FitResult: a fitted simulator"
+
+    def fake_fit(world, **kwargs):
+        calls.append((world, kwargs))
+        return Fitted()
+
+    monkeypatch.setattr(fitting, "fit_crawler", fake_fit)
+    path = tmp_path / "sims" / "sim.json"
+    assert main(["fit", str(table), "--seed", "7", "--save", str(path)]) == 0
+    (world, kwargs), = calls
+    assert np.array_equal(world.rewards, cl.recorded_robot().rewards)
+    assert kwargs == {"counts": None, "seed": 7, "progress": True}
+    out = capsys.readouterr().out
+    assert "FitResult: a fitted simulator" in out and f"saved to {path}" in out
+    assert repr(cl.CrawlerSim.load(path)) == repr(Fitted.sim)
+
+
+def test_fit_names_a_bad_table_or_destination_before_fitting(tmp_path, monkeypatch, capsys):
+    fitting = pytest.importorskip("crawlerlib.worlds.fitting")
+    monkeypatch.setattr(fitting, "fit_crawler", lambda *a, **k: pytest.fail("fitted anyway"))
+    assert main(["fit", str(tmp_path / "missing.json")]) == 1
+    assert "missing.json" in capsys.readouterr().err
+    (tmp_path / "bad.json").write_text("{not json")
+    assert main(["fit", str(tmp_path / "bad.json")]) == 1
+    assert "bad.json" in capsys.readouterr().err
+    err = refused(capsys, "fit", str(tmp_path / "bad.json"), "--save", str(tmp_path))
+    assert f"--save {tmp_path} is a folder" in err and "sim.json" in err
+
+
+def _verdict_notebook(path: Path, passed: bool) -> None:
+    import nbformat
+
+    verdict = {"exercise": "03.q_update", "passed": passed, "message": "checked"}
+    source = ("from IPython.display import display\n"
+              f"display({{'application/vnd.crawlerlib.verdict+json': {verdict!r}, "
+              "'text/plain': 'checked'}, raw=True)")
+    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source)]), path)
+
+
+def test_grade_runs_the_folder_and_writes_the_csv(tmp_path, capsys):
+    pytest.importorskip("nbclient")
+    pytest.importorskip("crawlerlib.lessons.grading")
+    folder = tmp_path / "submissions"
+    folder.mkdir()
+    _verdict_notebook(folder / "ada.ipynb", True)
+    _verdict_notebook(folder / "bob.ipynb", False)
+    csv = tmp_path / "grades.csv"
+    assert main(["grade", str(folder), "--csv", str(csv), "--timeout", "120"]) == 0
+    captured = capsys.readouterr()
+    assert "runs each student's code" in captured.err
+    assert "ada" in captured.out and "bob" in captured.out and f"written to {csv}" in captured.out
+    lines = csv.read_text(encoding="utf-8").splitlines()
+    assert lines[0].startswith("student,status,passed,exercises,03.q_update")
+    assert lines[1].startswith("ada,ok,1,1,1") and lines[2].startswith("bob,ok,0,1,0")
+
+
+def test_grade_names_a_bad_folder_timeout_or_csv(tmp_path, capsys):
+    pytest.importorskip("crawlerlib.lessons.grading")
+    assert "no such folder" in refused(capsys, "grade", str(tmp_path / "nope"))
+    assert "timeout must be a positive number" in refused(capsys, "grade", str(tmp_path),
+                                                          "--timeout", "0")
+    err = refused(capsys, "grade", str(tmp_path), "--csv", "")
+    assert "--csv needs a file name, e.g. --csv grades.csv" in err
