@@ -254,7 +254,9 @@ def test_reward_editor_in_browser(open_notebook, note):
     editor.scroll_into_view_if_needed()
     picture = editor.locator(".cl-grid-picture")
     drawn = picture.inner_html()
-    picture.locator('g[data-cell="B2"] rect').first.click()  # a click on the drawn cell picks it
+    # A click on the drawn cell picks it (its group's texts span the cell: click their middle).
+    box = picture.locator('g[data-cell="B2"]').first.bounding_box()
+    nb.page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     nb.page.wait_for_function("el => el.value === 'B2'",
                               arg=editor.locator(".cl-cell select").element_handle())
     right = editor.locator(".cl-reward-right input")
