@@ -23,12 +23,17 @@
  * On stdin it understands "state" (prints "state t_us RX_BYTES LAST_RX_US PIN9_US PIN10_US
  * MOVES", times in simulated microseconds), "setup XPIN XMIN XMAX YPIN YMIN YMAX" (the
  * calibration the firmware was given with SET_SERVO_POSITION, so the body reads the new
- * pulse widths right) and "quit". It also stops when stdin closes.
+ * pulse widths right) and "quit". It also stops when stdin closes (so run it in a terminal
+ * of its own, or keep its stdin open), on Ctrl-C and on SIGTERM, and removes its link.
+ *
+ * Debian's simavr 1.6 uart_pty stalls on a single write of 512 bytes or more until the
+ * firmware sends something; the driver never writes that much at once.
  */
 #define _DEFAULT_SOURCE
 #include <errno.h>
 #include <math.h>
 #include <poll.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -281,6 +286,20 @@ static avr_cycle_count_t drive_inputs(avr_t *a, avr_cycle_count_t when, void *pa
     return 0;
 }
 
+static const char *link_made;
+
+static void remove_link(void)
+{
+    if (link_made)
+        unlink(link_made);
+}
+
+static void stop(int signal_number)
+{
+    (void)signal_number;
+    exit(0);  /* runs remove_link */
+}
+
 /* Sleeping firmware skips ahead to its next event; the main loop keeps the pace. */
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
 {
@@ -338,6 +357,10 @@ int main(int argc, char **argv)
     unlink(link_path);
     if (symlink(pty.pty.slavename, link_path) != 0)
         die("cannot make the --link");
+    link_made = link_path;
+    atexit(remove_link);
+    signal(SIGINT, stop);
+    signal(SIGTERM, stop);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT),
                             uart_byte_in, NULL);
 

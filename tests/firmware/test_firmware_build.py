@@ -5,7 +5,9 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from firmware_sim import build, missing_requirements
+from firmware_sim import FIRMWARE, build, missing_requirements, write_table
+
+import crawlerlib as cl
 
 pytestmark = pytest.mark.firmware
 
@@ -25,3 +27,10 @@ def test_the_default_firmware_builds_without_warnings_and_fits(tmp_path):
 def test_the_test_build_warns_about_nothing_either(firmware_build):
     *_, output = firmware_build  # built with -Werror and the short moves of TEST_BUILD
     assert "warning" not in output.lower(), output
+
+
+def test_the_shipped_table_is_the_recorded_robot(tmp_path):
+    """firmware/sim/recorded_robot.txt (for running the harness by hand) is crawlerlib's table."""
+    write_table(tmp_path / "table.txt", cl.recorded_robot().rewards)
+    shipped = FIRMWARE / "sim" / "recorded_robot.txt"
+    assert shipped.read_text() == (tmp_path / "table.txt").read_text()
