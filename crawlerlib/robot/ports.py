@@ -3,8 +3,9 @@
 Opening goes through pyserial's ``serial_for_url``, so one name works for every
 kind of link: ``/dev/ttyUSB0`` (Linux), ``/dev/cu.usbserial-…`` (macOS),
 ``COM3`` (Windows), ``socket://host:port`` and ``rfc2217://host:port`` (a robot
-or virtual robot shared over the network) and ``loop://`` (a loop-back for
-experiments). pyserial is imported inside the functions, so ``import
+or virtual robot shared over the network), ``loop://`` (a loop-back for
+experiments) and ``crawler://`` (a virtual robot in this Python process, see
+:mod:`crawlerlib.robot.urlhandler`). pyserial is imported inside the functions, so ``import
 crawlerlib`` works without it.
 """
 
@@ -25,6 +26,9 @@ def _serial():
         import serial
     except ImportError:  # pragma: no cover - pyserial is in the project's dependencies
         raise PortError(_INSTALL_HINT) from None
+    from crawlerlib.robot.urlhandler import register
+
+    register()  # crawler://, the in-process virtual robot
     return serial
 
 

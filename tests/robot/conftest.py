@@ -1,9 +1,12 @@
-"""Fixtures: a virtual robot on a real pty or TCP socket, and the real driver connected to it.
+"""Fixtures: a virtual robot in this process (``crawler://``) and the real driver connected to it.
 
-The virtual robot is backed by the recorded robot's reward table (whole ticks,
-deterministic), starts in A3 and moves in zero time, so the tests are fast and
-every reward is known. Timeouts are short (0.5 s) to keep the suite quick, yet long enough that a busy
-machine does not turn a correct reply into a timeout.
+The virtual robot is backed by the recorded robot's reward table with no
+noise and zero move time (``noise=0, move_time=0``: every reward is known
+exactly and the tests are fast), and starts in A3. The unit tests of the
+driver run on the in-process ``crawler://`` port, which needs no pty, socket
+or thread; ``test_end_to_end.py`` runs the same driver over a real pty and a
+real socket. Timeouts are short (0.5 s) to keep the suite quick, yet long
+enough that a busy machine does not turn a correct reply into a timeout.
 """
 
 from __future__ import annotations
@@ -27,18 +30,17 @@ def no_pause_after_closing_a_socket(monkeypatch):
     monkeypatch.setattr(protocol_socket, "time", SimpleNamespace(sleep=lambda seconds: None))
 
 
-@pytest.fixture(params=["pty", "tcp"])
-def transport(request) -> str:
-    return request.param
+def exact_robot(transport: str = "crawler", **options) -> VirtualRobot:
+    """The recorded robot without noise or move time, in A3 (exact rewards, fast tests)."""
+    options.setdefault("start", "A3")
+    return VirtualRobot(cl.recorded_robot(), transport=transport, move_time=0, **options)
 
 
 @pytest.fixture
-def virtual(transport, tmp_path):
-    link = tmp_path / "crawler" if transport == "pty" else None
-    with VirtualRobot(cl.recorded_robot(), transport=transport, move_time=0, start="A3",
-                      link=link) as robot:
+def virtual():
+    with exact_robot() as robot:
         yield robot
-    assert robot.error is None, f"the virtual robot's thread failed: {robot.error!r}"
+    assert robot.error is None, f"the virtual robot failed: {robot.error!r}"
 
 
 @pytest.fixture
@@ -46,4 +48,3 @@ def robot(virtual):
     env = CrawlerRobot(virtual.url, timeout=TIMEOUT, startup_timeout=1.0)
     yield env
     env.close()
-

@@ -121,8 +121,8 @@ def test_auto_speaks_v2_with_a_v2_robot_and_1_stays_on_v1(virtual, asked, spoken
         assert env.step(Action.RIGHT)[:2] == (env.state_index("B3"), 17.0)
 
 
-def test_auto_falls_back_to_v1_on_a_v1_robot_and_2_says_why(transport):
-    with VirtualRobot(cl.recorded_robot(), transport=transport, move_time=0, start="A3",
+def test_auto_falls_back_to_v1_on_a_v1_robot_and_2_says_why():
+    with VirtualRobot(cl.recorded_robot(), transport="crawler", move_time=0, start="A3",
                       v1_only=True) as virtual:
         with CrawlerRobot(virtual.url, timeout=TIMEOUT, protocol="auto") as env:
             assert env.protocol_version == 1

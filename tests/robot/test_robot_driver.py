@@ -1,4 +1,4 @@
-"""The real driver against the virtual robot over a pty and a TCP socket, with every fault.
+"""The real driver against the in-process virtual robot (``crawler://``), with every fault.
 
 Each fault must give either the correct result or the documented exception,
 within its timeout, and never a wrong state: after the fault the driver's
@@ -248,8 +248,8 @@ def test_a_disconnect_is_reported_and_the_robot_can_be_reconnected(robot, virtua
 
 # --- opening the port -----------------------------------------------------------------------
 
-def test_an_arduino_that_restarts_on_open_is_waited_for(transport, tmp_path):
-    with VirtualRobot(_world(), transport=transport, move_time=0, boot_time=0.3,
+def test_an_arduino_that_restarts_on_open_is_waited_for():
+    with VirtualRobot(_world(), transport="crawler", move_time=0, boot_time=0.3,
                       banner=b"crawler firmware 1.0\r\n", start="B2") as virtual:
         with Timer() as timer:
             env = CrawlerRobot(virtual.url, timeout=TIMEOUT, startup_timeout=2.0)
@@ -269,8 +269,6 @@ def test_no_such_port_lists_the_ports_that_exist():
 
 
 def test_a_port_held_by_another_program_is_busy(virtual):
-    if virtual.transport != "pty":
-        pytest.skip("exclusive opening is a property of serial devices")
     with CrawlerRobot(virtual.url, timeout=TIMEOUT):
         with pytest.raises(PortError, match="is busy: another program holds it"):
             CrawlerRobot(virtual.url, timeout=TIMEOUT)

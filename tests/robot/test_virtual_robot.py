@@ -97,6 +97,7 @@ def test_byte_for_byte_on_a_raw_socket_and_half_commands_are_forgotten():
         assert virtual.connections == 2
 
 
+@pytest.mark.parametrize("transport", ["crawler", "pty", "tcp"])
 def test_a_walk_takes_the_servo_move_time(transport):
     with VirtualRobot(cl.recorded_robot(), transport=transport, move_time=0.05) as virtual:
         with CrawlerRobot(virtual.url, timeout=TIMEOUT) as env:
@@ -108,7 +109,7 @@ def test_a_walk_takes_the_servo_move_time(transport):
 
 
 def test_bad_settings_and_fault_options_are_explained():
-    with pytest.raises(ValueError, match="transport must be one of 'pty', 'tcp'"):
+    with pytest.raises(ValueError, match="transport must be one of 'pty', 'tcp', 'crawler'"):
         VirtualRobot(cl.recorded_robot(), transport="usb")
     with pytest.raises(ValueError, match="move_time must be between 0 and 60"):
         VirtualRobot(cl.recorded_robot(), move_time=-1)
