@@ -1,10 +1,11 @@
 """Copy the chosen browser-test screenshots into docs/img/ for the README.
 
 The browser tests (tests/browser) save screenshots of the lessons' widgets, as a
-student sees them in JupyterLab, to the git-ignored folder ``screenshots/``.
+student sees them in JupyterLab (and the presenter page, as Voilà shows it at
+1024 × 768), to the git-ignored folder ``screenshots/``.
 This script copies the ones the README shows into ``docs/img/``::
 
-    python run.py test tests/browser        # take fresh screenshots
+    python run.py test tests/browser -m browser   # take fresh screenshots
     python scripts/copy_screenshots.py      # copy the chosen ones
     python scripts/copy_screenshots.py --list
 
@@ -27,6 +28,7 @@ CHOSEN = {
     "dashboard_q_values.png": "the same dashboard's Q-values view: greedy arrows, four values per cell",
     "reward_editor.png": "the reward editor of lesson 01, cell B2 picked and a reward typed",
     "value_iteration_stepper.png": "the value-iteration stepper of lesson 02 after a few sweeps",
+    "presenter.png": "the presenter page (python run.py present) in Voilà on a 1024 × 768 screen, learning",
 }
 
 
