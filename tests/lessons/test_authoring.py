@@ -124,3 +124,19 @@ def test_an_executed_notebook_carries_the_kernelspec_jupyter_writes(tmp_path):
     assert executed.metadata["kernelspec"] == authoring.KERNELSPEC
     assert executed.metadata["language_info"] == authoring.language_info()
     assert nbformat.read(path, as_version=4).metadata == executed.metadata
+
+
+NOTEBOOKS = sorted(authoring.notebooks_dir().glob("*.ipynb")) + sorted(
+    (authoring.notebooks_dir() / "solutions").glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.relative_to(authoring.notebooks_dir()).as_posix()
+                                                 for p in NOTEBOOKS])
+def test_committed_notebooks_open_unmodified(path):
+    """Jupyter rewrites a kernelspec or language_info that differs from its kernel's, which
+    marks the notebook modified on open (re-execute: python scripts/execute_notebooks.py)."""
+    metadata = nbformat.read(path, as_version=4).metadata
+    fix = "re-execute it: python scripts/execute_notebooks.py"
+    assert metadata.get("kernelspec") == authoring.KERNELSPEC, fix
+    assert dict(metadata.get("language_info", {}), version=None) == dict(authoring.language_info(),
+                                                                         version=None), fix
