@@ -100,3 +100,18 @@ def test_the_lessons_command_really_starts_jupyterlab_as_root(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def test_the_presenter_notebook_runs_headless_and_shows_the_dashboard(tmp_path):
+    """What Voilà runs: one cell, no error, a widget as its output (the browser test uses it)."""
+    import shutil
+
+    from crawlerlib.lessons import authoring
+
+    copy = tmp_path / "present.ipynb"
+    shutil.copyfile(ROOT / run.PRESENTER, copy)
+    _, nb = authoring.execute_notebook(copy, write=False)
+    (cell,) = nb.cells
+    kinds = [o["output_type"] for o in cell.outputs]
+    assert "error" not in kinds, cell.outputs
+    assert any("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for o in cell.outputs)
