@@ -47,4 +47,16 @@ from crawlerlib.lessons.loop_check import check_learning_loop, reference_learn, 
 from crawlerlib.lessons.model_check import check_reward_model
 from crawlerlib.lessons.optimism_check import check_initial_value, optimism_experiment, optimism_table
 from crawlerlib.lessons.pictures import Picture, filmstrip, line_picture, robot_picture, surface_plot, tile
+from crawlerlib.lessons.race import (
+    RACERS,
+    band,
+    check_ranking,
+    cliff_world,
+    greedy_path_row,
+    model_based_runs,
+    race_summary,
+    ranking,
+    td_entry,
+    tune,
+)
 from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid
