@@ -52,8 +52,8 @@ def test_the_lessons_race_table_and_ranking():
 
 def test_tune_picks_the_setting_that_earns_most():
     robot = cl.recorded_robot(noise=1.5)
-    tuned = race.tune(robot, "q_learning", seeds=range(10), steps=200, alphas=(0.05, 1.0), epsilons=(0.0, 0.9),
-                      initial=60.0)
+    tuned = race.tune(robot, "q_learning", seeds=range(10), steps=200, alphas=(0.05, 1.0),
+                      epsilons=(0.0, 0.9), initial=60.0)
     assert tuned == {"alpha": 1.0, "epsilon": 0.0}
 
 
