@@ -44,11 +44,15 @@ flash: $(BUILD)/crawler.hex
 HOST_CC ?= gcc
 SIMAVR_INCLUDE ?= /usr/include/simavr
 
-sim: $(BUILD)/crawler_sim
+sim: $(BUILD)/crawler_sim $(BUILD)/parse_stream
 
 $(BUILD)/crawler_sim: sim/crawler_sim.c Makefile | $(BUILD)
 	$(HOST_CC) -O2 -std=gnu11 -Wall -Wextra -I$(SIMAVR_INCLUDE) -I$(SIMAVR_INCLUDE)/parts $< -o $@ \
 	  -lsimavr -lsimavrparts -lelf -lpthread -lm
+
+# The firmware's frame parser compiled for this computer (the tests compare it with crawlerlib's).
+$(BUILD)/parse_stream: sim/parse_stream.c src/protocol.c src/crc8.c src/protocol.h src/crc8.h Makefile | $(BUILD)
+	$(HOST_CC) -O2 -std=gnu11 -Wall -Wextra sim/parse_stream.c src/protocol.c src/crc8.c -o $@
 
 clean:
 	rm -rf $(BUILD)

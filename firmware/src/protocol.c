@@ -66,8 +66,10 @@ static event_kind_t next_v2(parser_t *parser, event_t *event, int *need_more)
     const uint8_t *b = parser->buffer;
     if (parser->count < 4) { *need_more = 1; return EVENT_NONE; }
     uint8_t length = b[3];
-    if (length > MAX_DATA)  /* no command is that long: the frame cannot be delimited */
-        return nak(parser, event, NAK_BAD_LENGTH, 4);
+    if (length > MAX_DATA) {  /* no command is that long: no frame starts here after all */
+        drop_first(parser);
+        return EVENT_NONE;
+    }
     uint8_t size = (uint8_t)(5 + length);
     if (parser->count < size) { *need_more = 1; return EVENT_NONE; }
     if (crc8(b + 1, (uint8_t)(3 + length)) != b[size - 1])

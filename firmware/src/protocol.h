@@ -3,7 +3,11 @@
  * The parser is stateless about the version: every frame says its own. A frame that starts
  * with 0xA5 is v2 (seq, type, len, data, CRC-8), a known command type starts a v1 frame, and
  * 0x30 0x01 <version> is a HELLO. Any other byte is dropped, so the parser resynchronises by
- * itself after noise. It only cuts and checks frames; main.c carries them out. */
+ * itself after noise. A v2 frame that fails a check is dropped whole (its bytes are never read
+ * as v1 commands) and becomes a NAK; a v2 length above MAX_DATA cannot be framed, so that
+ * 0xA5 is dropped as noise. It only cuts and checks frames; main.c carries them out.
+ * crawlerlib.robot.protocol.FrameParser (the virtual robot's) cuts streams the same way:
+ * tests/firmware/test_firmware_parser.py compares the two. */
 #ifndef CRAWLER_PROTOCOL_H
 #define CRAWLER_PROTOCOL_H
 #include <stdint.h>

@@ -83,13 +83,14 @@ def test_v2_frames_echo_the_seq_and_carry_a_crc(port, sim):
     (v2(5, 0x30, b"\x02"), nak(5, 0x02)),                 # HELLO is not a v2 command
     (v2(6, 0x1B), nak(6, 0x03)),                          # WALK without its action byte
     (v2(7, 0x1E, b"\x00"), nak(7, 0x03)),                 # GET_CURRENT_STATE with data
-    (b"\xa5\x08\x20\x19", nak(8, 0x03)),                  # longer than any command
+    (b"\xa5\x08\x20\x19", b""),                           # longer than any: no frame, noise
     (v2(9, 0x1B, b"\x00"), nak(9, 0x04)),                 # UP at row 0: impossible
     (v2(10, 0x1B, b"\x09"), nak(10, 0x04)),               # not an action
 ], ids=["bad-crc", "unknown", "hello-in-v2", "walk-short", "state-long", "too-long",
         "impossible", "no-action"])
 def test_v2_faults_get_a_nak_and_move_nothing(port, sim, frame, expected):
-    assert exchange(port, frame + v2(11, 0x1E), 14) == expected + v2(11, 0x1E, b"\x00\x00\x00")
+    answer = expected + v2(11, 0x1E, b"\x00\x00\x00")
+    assert exchange(port, frame + v2(11, 0x1E), len(answer)) == answer
     assert sim.moves() == []
 
 
