@@ -51,7 +51,9 @@
 #define GRID 5
 #define N_ACTIONS 4
 #define EDGE_US 20        /* one encoder edge every 20 us while ticks are due */
-#define SETTLED 0.02      /* a joint within 2 % of a position's step is at that position */
+#define SETTLED_US 10     /* a pulse within 10 us of a position's width is at that position:
+                           * more than an interrupt's delay of a pulse edge, less than the
+                           * smallest step of a sweep */
 
 enum { UP, DOWN, LEFT, RIGHT };
 
@@ -152,9 +154,16 @@ static void send_ticks(int n)
 
 /* --- the body: pulse widths to positions, moves to ticks ----------------------------------- */
 
-static double position(const joint_t *j)
+/* The pulse width of position i of a joint, as the firmware computes it. */
+static double width_at(const joint_t *j, int i)
 {
-    return (width_us[j->pin] - j->min_us) / (j->max_us - j->min_us) * (GRID - 1);
+    return j->min_us + (double)(int)((j->max_us - j->min_us) * i / (GRID - 1));
+}
+
+/* How far the joint's pulse is from position i, in microseconds. */
+static double off(const joint_t *j, int i)
+{
+    return width_us[j->pin] - width_at(j, i);
 }
 
 static void finish_move(void)
@@ -175,16 +184,15 @@ static void finish_move(void)
 /* Called once a frame for each pin, when its pulse ends. */
 static void body_update(void)
 {
-    double px = position(&joint_x), py = position(&joint_y);
-    double dx = px - col, dy = py - row;
+    int settled = fabs(off(&joint_x, col)) <= SETTLED_US && fabs(off(&joint_y, row)) <= SETTLED_US;
     if (recalibrating) {
-        if (fabs(dx) < SETTLED && fabs(dy) < SETTLED)
-            recalibrating = 0;
+        recalibrating = !settled;
         return;
     }
     if (!moving) {
-        if (fabs(dx) < SETTLED && fabs(dy) < SETTLED)
+        if (settled)
             return;
+        double dx = off(&joint_x, col), dy = off(&joint_y, row);
         action = fabs(dx) > fabs(dy) ? (dx > 0 ? RIGHT : LEFT) : (dy > 0 ? DOWN : UP);
         int to_row = row + (action == DOWN) - (action == UP);
         int to_col = col + (action == RIGHT) - (action == LEFT);
@@ -196,13 +204,16 @@ static void body_update(void)
         move_total = table[row][col][action];
         move_sent = 0;
     }
-    double done = (action == LEFT || action == RIGHT) ? fabs(dx) : fabs(dy);
-    if (done > 1)
-        done = 1;
+    const joint_t *j = (action == LEFT || action == RIGHT) ? &joint_x : &joint_y;
+    int from = j == &joint_x ? col : row;
+    int to = from + ((action == RIGHT || action == DOWN) ? 1 : -1);
+    int arrived = fabs(off(j, to)) <= SETTLED_US;
+    double done = off(j, from) / (width_at(j, to) - width_at(j, from));
+    done = arrived ? 1 : done < 0 ? 0 : done > 1 ? 1 : done;
     int due = (int)lround(done * move_total);
     send_ticks(due - move_sent);
     move_sent = due;
-    if (done > 1 - SETTLED)
+    if (arrived)
         finish_move();
 }
 

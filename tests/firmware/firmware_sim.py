@@ -126,7 +126,11 @@ class SimulatedRobot:
                          threading.Thread(target=self._read_errors, daemon=True)]
         for reader in self._readers:
             reader.start()
-        self._expect("ready")
+        try:
+            self._expect("ready")
+        except BaseException:
+            self.close()
+            raise
 
     def _read(self, stream, lines) -> None:
         for line in stream:
