@@ -36,7 +36,13 @@ except ImportError:  # pragma: no cover - pyserial is in the project's dependenc
 
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.robot import protocol as wire
-from crawlerlib.robot.errors import ProtocolError, RobotDisconnected, RobotError, RobotTimeout
+from crawlerlib.robot.errors import (
+    PortError,
+    ProtocolError,
+    RobotDisconnected,
+    RobotError,
+    RobotTimeout,
+)
 from crawlerlib.robot.ports import open_port
 from crawlerlib.robot.protocol import REPLY_SIZE, Nak, Reply
 
@@ -144,6 +150,7 @@ class RobotLink:
                                  write_timeout=self.timeout)
         self._lost: str | None = None
         self._dirty = False
+        self._recent = b""  # the last bytes received, to recognise a busy robot's notice
         self.protocol_version = 1
         self._seq = 0
         self._expect_seq = 0
@@ -591,13 +598,24 @@ class RobotLink:
             raise RobotTimeout(f"Writing to {self.port} took longer than {self.timeout:g} s: "
                                f"is the line blocked (flow control, a full radio buffer)?") from None
         except (serial.SerialException, OSError) as error:
+            self._check_busy()
             self._lost = (f"The connection to the robot on {self.port} was lost ({error}). Check "
                           f"the cable, the radio link and the power, then reconnect "
                           f"(robot.reconnect()).")
             raise RobotDisconnected(self._lost) from None
         if isinstance(result, bytes) and result:
             self.stats.bytes_received += len(result)
+            self._recent = (self._recent + result)[-2 * len(wire.BUSY_NOTICE):]
+            self._check_busy()
         return result
+
+    def _check_busy(self) -> None:
+        """A virtual robot on TCP that serves someone else says so: a clear error, at once."""
+        if wire.BUSY_PREFIX in self._recent:
+            self._lost = (f"The robot at {self.port} is busy: another client is connected to it "
+                          f"(another notebook, terminal or program). Close that connection, or "
+                          f"wait until it has left, then connect again.")
+            raise PortError(self._lost)
 
     def _record(self, direction: str, data: bytes) -> None:
         if direction == "tx":

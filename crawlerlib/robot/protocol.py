@@ -70,6 +70,11 @@ NAK_MEANINGS = {NAK_BAD_CRC: "bad CRC", NAK_UNKNOWN_COMMAND: "unknown command",
 #: Sync, seq, type, len and crc around the data.
 V2_OVERHEAD = 5
 V2_REPLY_SIZE = V2_OVERHEAD + REPLY_DATA_LENGTH
+#: What a virtual robot on TCP sends a second client before it hangs up: ASCII, so no v1
+#: reply (its second byte would be 0x03) and no v2 frame (0xA5) can be read in it.
+BUSY_NOTICE = b"BUSY crawler robot: another client is connected; try again when it has left\r\n"
+#: The driver recognises the notice by its start.
+BUSY_PREFIX = BUSY_NOTICE[:18]
 #: The longest data a command carries (SET_SERVO_POSITION); a longer v2 length is no frame.
 MAX_DATA_LENGTH = max(COMMAND_LENGTHS.values())
 

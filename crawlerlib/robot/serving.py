@@ -21,11 +21,12 @@ import time
 import weakref
 
 from crawlerlib.robot.core import RobotCore
+from crawlerlib.robot.protocol import BUSY_NOTICE
 
 #: The most a server thread sleeps without looking at its line.
 _POLL = 0.05
-#: What a TCP robot says to a second client before it hangs up (ASCII, no reply can be read in it).
-BUSY_NOTICE = b"BUSY crawler robot: another client is connected; try again when it has left\r\n"
+#: The longest a refused TCP client stays connected.
+_LINGER = 2.0
 
 
 class _ThreadServer:
@@ -182,6 +183,10 @@ class TcpServer(_ThreadServer):
         self.refused = 0
         self._listener: socket.socket | None = None
         self._conn: socket.socket | None = None
+        # A refused client gets the busy notice as the answer to whatever it sends first (pyserial
+        # throws away what arrives while a port opens) and stays connected until it hangs up, at
+        # most _LINGER s (pyserial drops the data of a read that meets the end of the stream).
+        self._refused: dict[socket.socket, float] = {}
 
     @property
     def url(self) -> str:
@@ -193,14 +198,32 @@ class TcpServer(_ThreadServer):
 
     def _close(self) -> None:
         self._close_client()
+        for conn in self._refused:
+            conn.close()
+        self._refused.clear()
         if self._listener is not None:
             self._listener.close()
             self._listener = None
 
     def _readables(self) -> list:
-        return [self._listener] + ([self._conn] if self._conn is not None else [])
+        return ([self._listener] + ([self._conn] if self._conn is not None else [])
+                + list(self._refused))
 
     def _handle(self, readable: list) -> None:
+        now = time.monotonic()
+        for conn, until in list(self._refused.items()):
+            if conn in readable:
+                try:
+                    asked = conn.recv(4096)
+                    if asked:  # its first request is answered with the notice
+                        conn.sendall(BUSY_NOTICE)
+                except OSError:
+                    asked = b""
+                if not asked:
+                    until = now  # it hung up
+            if now >= until:
+                del self._refused[conn]
+                conn.close()
         # The client first: a client that has just left is noticed before the next is taken.
         if self._conn is not None and self._conn in readable:
             try:
@@ -221,12 +244,7 @@ class TcpServer(_ThreadServer):
             return
         if self._conn is not None:
             self.refused += 1
-            try:
-                conn.sendall(BUSY_NOTICE)
-                conn.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
-            conn.close()
+            self._refused[conn] = time.monotonic() + _LINGER
             return
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._conn = conn

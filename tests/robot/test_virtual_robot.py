@@ -18,6 +18,7 @@ import crawlerlib as cl
 from crawlerlib import Action
 from crawlerlib.robot import protocol
 from crawlerlib.robot.environment import CrawlerRobot
+from crawlerlib.robot.errors import PortError
 from crawlerlib.robot.protocol import Command
 from crawlerlib.robot.virtual import Firmware, VirtualRobot
 
@@ -159,3 +160,50 @@ def test_the_command_line_refuses_options_the_recorded_world_would_drop(extra, n
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert f"leave out {named}" in err and "--recorded" in err
+
+
+def _read_notice(sock) -> bytes:
+    got = b""
+    while len(got) < len(protocol.BUSY_NOTICE):
+        data = sock.recv(256)
+        if not data:
+            break
+        got += data
+    return got
+
+
+def test_a_second_tcp_client_is_told_the_robot_is_busy_and_the_driver_says_so():
+    with VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0, start="A3") as virtual:
+        with socket.create_connection((virtual.host, virtual.port), timeout=2) as idle:
+            idle.sendall(protocol.state_frame())
+            assert idle.recv(5) == b"\x1e\x03\x00\x03\x00"  # connected, and then idle
+            with socket.create_connection((virtual.host, virtual.port), timeout=2) as second:
+                second.sendall(protocol.state_frame())  # its first request gets the notice
+                assert _read_notice(second) == protocol.BUSY_NOTICE
+            with pytest.raises(PortError, match="is busy: another client is connected"):
+                CrawlerRobot(virtual.url, timeout=TIMEOUT)
+            assert virtual.server.refused == 2
+        # Once the idle client has left, the next one is served.
+        with CrawlerRobot(virtual.url, timeout=TIMEOUT) as env:
+            assert env.label(env.reset()[0]) == "A3"
+        assert virtual.connections == 2
+
+
+def test_the_robots_log_keeps_only_the_newest_entries():
+    with VirtualRobot(cl.recorded_robot(), transport="crawler", move_time=0, start="A3",
+                      log_size=50) as virtual:
+        with CrawlerRobot(virtual.url, timeout=TIMEOUT) as env:
+            env.reset()
+            for _ in range(100):
+                env.step(Action.DOWN)
+                env.step(Action.UP)
+        assert len(virtual.log) == 50 and virtual.log.dropped == 202 - 50
+        assert [e.action for e in virtual.log[-2:]] == [Action.DOWN, Action.UP]
+    with pytest.raises(ValueError, match="log_size must be at least 1"):
+        VirtualRobot(cl.recorded_robot(), log_size=0)
+
+
+def test_the_default_log_is_capped():
+    from crawlerlib.robot.core import LOG_SIZE
+
+    assert VirtualRobot(cl.recorded_robot()).log.maxlen == LOG_SIZE == 10_000
