@@ -162,7 +162,7 @@ def test_a_q_table_array_declared_too_big_costs_nothing(tmp_path, shape):
 
 
 def test_a_compressed_q_table_bomb_is_refused_by_its_header(tmp_path):
-    """0.9 MB on disk, 900 MB of zeros inside: refused by the declared shape, unread."""
+    """0.1 MB on disk, 105 MB of zeros inside, 420 MB declared: refused by the shape, unread."""
     data = b"\0" * (100 * 2**20)
     members = table_members(values=npy(shape=(13_107_200, 4), data=data))
     path = write_zip(tmp_path / "q.npz", members, zipfile.ZIP_DEFLATED)
@@ -189,6 +189,16 @@ def test_a_tiny_xml_world_of_a_million_cells_is_refused_small(tmp_path):
     path = tmp_path / "w.gridworld"
     path.write_text('<GridWorld cols="1000" rows="1000"></GridWorld>')
     assert peak_megabytes(lambda: refused("xml", path, "lists 0 <State> elements")) < 2
+
+
+@pytest.mark.parametrize("name", ["w.json", "w.gridworld"])
+def test_a_loaded_worlds_memory_is_proportional_to_its_file(tmp_path, name):
+    """Every cell is listed, so the file's size bounds the world: the peak while loading
+    (parsing included) stays within 25 times the file's size (docs/reliability.md has the
+    measured ratios)."""
+    world = cl.GridWorld(30, 30, np.random.default_rng(0).normal(size=(30, 30, 4)))
+    path = cl.save_gridworld(world, tmp_path / name)
+    assert peak_megabytes(lambda: cl.load_gridworld(path)) * 1e6 < 25 * path.stat().st_size
 
 
 def test_a_q_table_header_too_long_is_refused_before_reading(tmp_path):

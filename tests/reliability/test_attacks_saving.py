@@ -49,6 +49,7 @@ def test_a_new_file_gets_the_usual_rights_under_the_umask(tmp_path, umask, mask,
     assert mode(path) == expected
 
 
+@pytest.mark.slow
 def test_files_other_threads_create_during_saves_keep_their_mode(tmp_path, umask):
     """The race the review found: while a save ran, another thread's new file came out 0666."""
     umask(0o077)
