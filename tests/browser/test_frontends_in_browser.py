@@ -143,6 +143,7 @@ def test_presenter_page_in_voila(page, voila_server, note):
     note(f"presenter page (Voilà): the robot was drawn {seconds:.1f} s after the page was asked for")
     check_widgets_draw(front)
     dash = Dashboard(front)
+    assert (dash.kernel("dashboard.layout"), dash.kernel("dashboard.font_scale")) == ("compact", "1.5")
     assert page.locator(".jp-InputArea, .jp-Cell-inputWrapper").count() == 0, "Voilà shows the code"
     check_start_animates(dash, "presenter page (Voilà)", note)
     check_slider_acts(dash)
