@@ -37,6 +37,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
     Raises:
         IsADirectoryError: ``path`` is a folder.
+        OSError: ``path`` is a device, a FIFO or a socket (renaming over it would replace it).
         OSError: the folder cannot be created or written (the old file is untouched).
     """
     target = Path(os.path.realpath(path))
@@ -47,11 +48,15 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         old = None
     if old is not None and stat.S_ISDIR(old.st_mode):
         raise IsADirectoryError(errno.EISDIR, "is a folder, not a file: give a file name", str(path))
+    if old is not None and not stat.S_ISREG(old.st_mode):
+        # Renaming over it would replace a device (say /dev/null) or a FIFO with a plain file.
+        raise OSError(errno.EINVAL, "is a device, FIFO or socket, not a file: give a file name",
+                      str(path))
     tmp = target.parent / f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp"
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
     try:
         with os.fdopen(fd, "wb") as handle:
-            if old is not None and stat.S_ISREG(old.st_mode):
+            if old is not None:
                 os.fchmod(handle.fileno(), stat.S_IMODE(old.st_mode))
             handle.write(data)
             handle.flush()

@@ -25,7 +25,9 @@ class GridEnv(gym.Env):
     An action that is not possible (a joint at its limit, or a wall) leaves the
     state unchanged with reward 0 and ``info["invalid_action"] = True``, so
     random agents and Gymnasium's checker work; learners use
-    ``info["action_mask"]`` to offer only possible actions.
+    ``info["action_mask"]`` to offer only possible actions. ``dead_end[s]`` is true
+    for a state with no possible move at all (every side walled off or off the
+    grid); a GridWorld ends an episode there, as in a terminal cell.
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 10}

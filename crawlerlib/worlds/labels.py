@@ -50,7 +50,7 @@ def parse_cell(cell: object, rows: int, cols: int) -> tuple[int, int]:
         row, col = (int(v) for v in cell)
     elif _is_whole(cell):
         if not 0 <= int(cell) < rows * cols:
-            raise ValueError(f"state must be between 0 and {rows * cols - 1}, got {cell!r}")
+            raise ValueError(f"state must be between 0 and {rows * cols - 1}, got {short_repr(cell)}")
         row, col = divmod(int(cell), cols)
     else:
         raise ValueError(f"cell must be a label like 'A3', a (row, col) pair or a state index, "

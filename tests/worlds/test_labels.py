@@ -54,3 +54,11 @@ def test_state_indices_outside_the_grid_are_rejected(bad):
 def test_other_things_are_not_cells(bad):
     with pytest.raises(ValueError, match="cell"):
         parse_cell(bad, 5, 5)
+
+
+@pytest.mark.parametrize("bad", ["A" + "9" * 5000, "A" * 5000 + "1", "A٣", "A3\n4", "10**5000"])
+def test_huge_or_non_ascii_labels_are_refused_in_a_short_message(bad):
+    bad = 10**5000 if bad == "10**5000" else bad  # an int too long to print
+    with pytest.raises(ValueError, match="cell must look like 'A3'|state must be between") as info:
+        parse_cell(bad, 5, 5)
+    assert len(str(info.value)) < 200
