@@ -32,6 +32,7 @@ from crawlerlib.learning.policies import (
     Softmax,
 )
 from crawlerlib.learning.qtable import QTable, QTableFileError
+from crawlerlib.learning.settings import LAB_SETTINGS
 from crawlerlib.learning.vdbe import VDBE, VDBESoftmax
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.crawler import CrawlerSim
@@ -45,6 +46,10 @@ __version__ = "0.1.0"
 
 # Public names that live in modules with heavier or optional imports: loaded on first use.
 _LAZY = {
+    # fitting the simulator to a measured table (system identification)
+    "fit_crawler": "crawlerlib.worlds.fitting",
+    "FitResult": "crawlerlib.worlds.fitting",
+    "CrawlerSimFileError": "crawlerlib.worlds.crawler_files",
     # the serial robot (imports pyserial when it connects)
     "CrawlerRobot": "crawlerlib.robot.environment",
     "VirtualRobot": "crawlerlib.robot.virtual",

@@ -10,6 +10,7 @@ and adds the sensor noise. See ``docs/crawler_model.md``.
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -20,6 +21,7 @@ from crawlerlib.worlds.crawler_physics import (
     SURFACES,
     CrawlerGeometry,
     Pose,
+    Surface,
     arm_points,
     contact_map,
     displacement_table,
@@ -32,7 +34,7 @@ from crawlerlib.worlds.grid_env import GridEnv
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.labels import cell_label
 
-__all__ = ["CrawlerSim", "CrawlerGeometry", "Pose"]
+__all__ = ["CrawlerSim", "CrawlerGeometry", "Pose", "Surface"]
 
 
 class CrawlerSim(GridEnv):
@@ -85,7 +87,7 @@ class CrawlerSim(GridEnv):
             UC Berkeley's crawler has 9 × 13).
         geometry: a :class:`CrawlerGeometry` (default: the calibrated robot).
         noise: standard deviation of the reward noise in ticks (≥ 0).
-        surface: ``"tar"`` or ``"grass"``.
+        surface: ``"tar"``, ``"grass"`` or a :class:`Surface` (e.g. a fitted one).
         surface_change_at: after this many steps of an episode the ground turns
             to grass (``None``: never).
         invert_encoder: the robot's DIP switch: negate the rewards, so it learns
@@ -111,7 +113,7 @@ class CrawlerSim(GridEnv):
         *,
         geometry: CrawlerGeometry | None = None,
         noise: float = 0.0,
-        surface: str = "tar",
+        surface: str | Surface = "tar",
         surface_change_at: int | None = None,
         invert_encoder: bool = False,
         start: object = "A0",
@@ -124,7 +126,7 @@ class CrawlerSim(GridEnv):
                          start=start, max_steps=max_steps, render_mode=render_mode)
         self._geometry = _check_geometry(geometry, self.rows, self.cols)
         self.noise = noise
-        self._base_surface = check_choice("surface", surface, tuple(SURFACES))
+        self._base_surface = _check_surface(surface)
         self._surface = self._base_surface
         if surface_change_at is not None:
             surface_change_at = check_int("surface_change_at", surface_change_at, 0)
@@ -172,17 +174,22 @@ class CrawlerSim(GridEnv):
 
     @property
     def surface(self) -> str:
-        """The ground the robot is on now: ``"tar"`` or ``"grass"``."""
+        """The name of the ground the robot is on now: ``"tar"``, ``"grass"`` or a fitted one's."""
+        return self._surface.name
+
+    @property
+    def ground(self) -> Surface:
+        """The :class:`Surface` the robot is on now (its grip, back grip and sink)."""
         return self._surface
 
-    def set_surface(self, name: str) -> None:
+    def set_surface(self, surface: str | Surface) -> None:
         """Change the ground now and for later episodes (a scheduled change still happens)."""
-        self._base_surface = check_choice("surface", name, tuple(SURFACES))
-        self._switch_surface(name)
+        self._base_surface = _check_surface(surface)
+        self._switch_surface(self._base_surface)
 
-    def _switch_surface(self, name: str) -> None:
-        if name != self._surface:
-            self._surface = name
+    def _switch_surface(self, surface: Surface) -> None:
+        if surface != self._surface:
+            self._surface = surface
             self._refresh_tables()
 
     def _refresh_tables(self) -> None:
@@ -200,7 +207,7 @@ class CrawlerSim(GridEnv):
     @property
     def contact(self) -> np.ndarray:
         """``(rows, cols)`` bool: cells where the tip is on the ground (current surface)."""
-        return contact_map(self.geometry, self.rows, self.cols, SURFACES[self._surface])
+        return contact_map(self.geometry, self.rows, self.cols, self._surface)
 
     def to_gridworld(self) -> GridWorld:
         """The expected (noise-free) reward table as a GridWorld, to plan on or to edit."""
@@ -242,7 +249,7 @@ class CrawlerSim(GridEnv):
     def step(self, action):
         """Move one joint; returns ``(obs, reward, terminated, truncated, info)``."""
         if self.surface_change_at is not None and self.steps == self.surface_change_at:
-            self._switch_surface("grass")
+            self._switch_surface(SURFACES["grass"])
         self._last_move, self._last_poses = None, None
         obs, reward, terminated, truncated, info = super().step(action)
         if self.record_poses:
@@ -255,7 +262,7 @@ class CrawlerSim(GridEnv):
             reward += self._noise * self.np_random.standard_normal()
         self._last_move = (state, action, self.body_x, self._surface)
         self.body_x += self._cm[state, action]
-        extra = {"displacement_cm": float(self._cm[state, action]), "surface": self._surface}
+        extra = {"displacement_cm": float(self._cm[state, action]), "surface": self._surface.name}
         return int(self.successor[state, action]), float(reward), False, extra
 
     # --- poses, for drawing -----------------------------------------------------------------
@@ -264,7 +271,7 @@ class CrawlerSim(GridEnv):
         """The crawler's :class:`Pose` in ``state`` (default: now) with its rear axle at ``body_x``."""
         s = self.state if state is None else self.state_index(state)
         x = self.body_x if body_x is None else check_number("body_x", body_x)
-        return poses_along(self.geometry, self._angles(s), x, SURFACES[self._surface])[0]
+        return poses_along(self.geometry, self._angles(s), x, self._surface)[0]
 
     @property
     def last_poses(self) -> list[Pose]:
@@ -276,7 +283,7 @@ class CrawlerSim(GridEnv):
                 s, a, x, surface = self._last_move
                 path = joint_path(self._angles(s), self._angles(self.successor[s, a]),
                                   self.geometry.substeps)
-                self._last_poses = poses_along(self.geometry, path, x, SURFACES[surface])
+                self._last_poses = poses_along(self.geometry, path, x, surface)
         return self._last_poses
 
     def _angles(self, state: int) -> np.ndarray:
@@ -290,11 +297,30 @@ class CrawlerSim(GridEnv):
         grid = super().render()
         if grid is None:
             return None
-        return grid + f"body x = {self.body_x:.1f} cm on {self._surface}\n"
+        return grid + f"body x = {self.body_x:.1f} cm on {self._surface.name}\n"
 
     def __repr__(self) -> str:
         return (f"CrawlerSim({self.rows}, {self.cols}, noise={self._noise:g}, "
-                f"surface={self._surface!r}, invert_encoder={self._invert})")
+                f"surface={self._surface.name!r}, invert_encoder={self._invert})")
+
+    # --- files ------------------------------------------------------------------------------
+
+    def save(self, path) -> Path:
+        """Save this simulator (grid, geometry, ground, noise, start) as versioned JSON, atomically.
+
+        A teacher's fitted robot can be shared this way; :meth:`load` reads it back.
+        """
+        from crawlerlib.worlds.crawler_files import save_sim
+
+        return save_sim(self, path)
+
+    @classmethod
+    def load(cls, path, **kwargs) -> CrawlerSim:
+        """Load a simulator saved by :meth:`save` (keyword arguments override saved settings,
+        e.g. ``seed``). A damaged or foreign file raises :class:`CrawlerSimFileError`."""
+        from crawlerlib.worlds.crawler_files import load_sim
+
+        return load_sim(path, **kwargs)
 
 
 def _check_geometry(geometry: CrawlerGeometry | None, rows: int, cols: int) -> CrawlerGeometry:
@@ -313,6 +339,13 @@ def _check_geometry(geometry: CrawlerGeometry | None, rows: int, cols: int) -> C
     return geometry
 
 
+def _check_surface(surface: object) -> Surface:
+    """A :class:`Surface`, from itself or one of the names in ``SURFACES``."""
+    if isinstance(surface, Surface):
+        return surface
+    return SURFACES[check_choice("surface", surface, tuple(SURFACES))]
+
+
 def _check_flag(name: str, value: object) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False, got {value!r}")
@@ -320,13 +353,13 @@ def _check_flag(name: str, value: object) -> bool:
 
 
 @lru_cache(maxsize=32)
-def _tables(geometry: CrawlerGeometry, rows: int, cols: int, surface: str,
+def _tables(geometry: CrawlerGeometry, rows: int, cols: int, surface: Surface,
             invert: bool) -> tuple[np.ndarray, np.ndarray]:
     """Displacement (cm) and noise-free reward (ticks) of every (cell, action), read-only.
 
     Computed once per setting: the physics is deterministic.
     """
-    cm = displacement_table(geometry, rows, cols, SURFACES[surface])
+    cm = displacement_table(geometry, rows, cols, surface)
     ticks = to_ticks(cm, geometry) * (-1.0 if invert else 1.0) + 0.0  # + 0.0: no -0.0
     for table in (cm, ticks):
         table.setflags(write=False)

@@ -13,14 +13,18 @@ upper arm.
 The model is quasi-static (no momentum). The body rests on its rear wheels and
 either its front wheels or the arm's tip: if the tip would be below the ground
 with the body level, the body pitches nose-up about the rear axle until the tip
-is on the ground. A planted tip grips the ground (on tar it does not slip), so
-moving the joints moves the body; a tip in the air moves nothing. Between two
+is on the ground. A planted tip grips the ground, so moving the joints moves the
+body; a tip in the air moves nothing. How much of the tip's stroke moves the
+body depends on the surface (``grip``, and ``back_grip`` for backward pulls) and
+on the claw at the tip, whose grip depends on which way it points (it digs in
+when dragged against its point and skids when dragged along it). Between two
 grid positions the servos move both joints linearly in joint angle, and the
 displacement is integrated along that path in sub-steps.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,24 +46,44 @@ class CrawlerGeometry:
         shoulder_range: shoulder angle at row 0 (arm up) and at the last row (arm down).
         elbow_range: elbow angle at column A and at the last column.
         tick_length: distance the body moves per encoder tick.
+        claw: how much the tip's grip depends on the way its claw points, 0…1
+            (0: a round tip that grips the same whichever way it points; 1: a
+            claw pointing fully along the drag loses all of that grip).
+        claw_angle: direction of the claw's point relative to the forearm
+            (degrees, counter-clockwise from the forearm's direction elbow → tip).
+        claw_width: how far (degrees) the claw must turn from straight down
+            before it skids fully one way and digs in fully the other.
+        hold_reach: how far ahead of the rear axle (cm) the planted tip still
+            holds the body when it pushes it forward (Coulomb friction: the
+            farther the tip, the less of the body's weight it carries);
+            ``math.inf``: it always holds.
         substeps: number of sub-steps integrated per move.
     """
 
-    # Calibrated by a search for learnability (docs/crawler_model.md); the table is
-    # sensitive to these values at the 0.05 level, so they carry two decimals.
-    wheel_radius: float = 2.3
-    wheelbase: float = 14.0
-    shoulder: tuple[float, float] = (11.68, 7.46)
-    upper_arm: float = 7.13
-    forearm: float = 5.74
-    shoulder_range: tuple[float, float] = (24.26, -46.2)
-    elbow_range: tuple[float, float] = (-32.35, -73.27)
-    tick_length: float = 0.1
+    # Fitted to the recorded robot by cl.fit_crawler (docs/crawler_model.md);
+    # rounded to 3 decimals, which leaves its table unchanged.
+    wheel_radius: float = 3.691
+    wheelbase: float = 21.284
+    shoulder: tuple[float, float] = (21.284, 2.692)
+    upper_arm: float = 11.772
+    forearm: float = 19.202
+    shoulder_range: tuple[float, float] = (87.547, 9.722)
+    elbow_range: tuple[float, float] = (-87.398, -114.79)
+    tick_length: float = 0.116
+    claw: float = 0.239
+    claw_angle: float = -64.66
+    claw_width: float = 40.241
+    hold_reach: float = 80.597
     substeps: int = 20
 
     def __post_init__(self) -> None:
         for name in ("wheel_radius", "wheelbase", "upper_arm", "forearm", "tick_length"):
             check_number(name, getattr(self, name), 0, None, low_open=True)
+        check_number("claw", self.claw, 0.0, 1.0)
+        check_number("claw_angle", self.claw_angle, -180.0, 180.0)
+        check_number("claw_width", self.claw_width, 0.0, 180.0, low_open=True)
+        if self.hold_reach != math.inf:
+            check_number("hold_reach", self.hold_reach, 0.0, None, low_open=True)
         check_int("substeps", self.substeps, 1, 10_000)
         for name, low, high in (("shoulder", None, None), ("shoulder_range", -180, 180),
                                 ("elbow_range", -180, 180)):
@@ -79,9 +103,10 @@ class Surface:
         grip: the fraction of the tip's stroke that moves the body (1 = no slip;
             the rest of the stroke the tip slides over the ground).
         sink: how deep (cm) the tip pokes into the surface before it finds support.
-        back_grip: the fraction of ``grip`` that still holds while the tip would
-            pull the body *backward* (1 = the same grip both ways; less: the tip
-            slides forward over the ground, like an angled foot or a claw).
+        back_grip: the tip's friction while it would pull the body *backward*,
+            relative to a forward push (1 = the same both ways; less: it slides
+            sooner, like an angled foot on a slope of grass blades). It scales the
+            geometry's ``hold_reach``, so with an unlimited reach it has no effect.
     """
 
     name: str
@@ -90,18 +115,21 @@ class Surface:
     back_grip: float = 1.0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a surface's name must be a non-empty string, got {self.name!r}")
         for name in ("grip", "back_grip"):
             check_number(name, getattr(self, name), 0.0, 1.0)
         check_number("sink", self.sink, 0.0, None)
 
 
-#: Tar: the rubber tip does not slip while it pushes the body forward, and keeps
-#: 66 % of its motion while it would pull the body back (it is angled like a claw).
-TAR = Surface("tar", back_grip=0.66)
+#: Tar, fitted with the geometry to the recorded robot: a holding tip moves the body by
+#: 77.7 % of its stroke, and its friction pulling the body back is 0.626 of pushing it.
+TAR = Surface("tar", grip=0.777, back_grip=0.626)
 #: Grass: the tip slides for 40 % of every stroke, pokes 0.5 cm in, and is less
 #: direction-dependent (grass blades give both ways).
 GRASS = Surface("grass", grip=0.6, sink=0.5, back_grip=0.8)
-#: Idealised tar with the same grip both ways (no claw): every move is exactly reversible.
+#: Idealised tar with the same friction both ways (with a geometry without a claw and with an
+#: unlimited reach, every move is exactly reversible).
 ISOTROPIC_TAR = Surface("isotropic tar")
 SURFACES = {"tar": TAR, "grass": GRASS}
 
@@ -124,7 +152,7 @@ def arm_points(geometry: CrawlerGeometry, shoulder_deg, elbow_deg) -> tuple[np.n
     a2 = a1 + np.radians(elbow_deg)
     elbow = np.stack([geometry.shoulder[0] + geometry.upper_arm * np.cos(a1),
                       geometry.shoulder[1] + geometry.upper_arm * np.sin(a1)], axis=-1)
-    tip = elbow + geometry.forearm * np.stack([np.cos(a2), np.sin(a2)], axis=-1)
+    tip = elbow + np.stack([geometry.forearm * np.cos(a2), geometry.forearm * np.sin(a2)], axis=-1)
     return elbow, tip
 
 
@@ -176,18 +204,41 @@ def joint_path(start: np.ndarray, end: np.ndarray, substeps: int) -> np.ndarray:
     return start + t * (end - start)
 
 
+#: Over how many cm of reach the tip goes from holding to sliding (the rubber tip's give).
+HOLD_SOFTNESS = 1.0
+
+
+def claw_lean(geometry: CrawlerGeometry, shoulder_deg, elbow_deg, pitch) -> np.ndarray:
+    """Where the claw points, from −1 (fully backward) to +1 (fully forward).
+
+    The claw's direction in the world is the forearm's direction plus
+    ``claw_angle``, turned by the body's pitch; its angle from straight down,
+    divided by ``claw_width`` and clipped to ``[-1, 1]``, is the lean.
+    """
+    forearm = np.radians(np.asarray(shoulder_deg) + elbow_deg + geometry.claw_angle) + pitch
+    from_down = np.angle(np.exp(1j * (forearm + np.pi / 2)))  # wrapped to (-pi, pi], 0 = down
+    return np.clip(from_down / np.radians(geometry.claw_width), -1.0, 1.0)
+
+
 def stroke_displacements(geometry: CrawlerGeometry, path: np.ndarray,
                          surface: Surface = TAR) -> np.ndarray:
     """How far the body moves forward in each sub-step of a joint path ``(..., n+1, 2)``.
 
-    While the tip is planted the ground holds it, so the body moves by
-    ``grip`` times the tip's backward motion relative to the axle; in a
-    sub-step where that would pull the body backward, by ``grip * back_grip``
-    times it (the tip slides for the rest). A sub-step
-    in which the tip touches down or lifts off counts only its planted part
-    (the crossing is interpolated linearly). Returns shape ``(..., n)`` in cm.
+    A planted tip moves the body by ``grip`` times its backward motion relative
+    to the axle, if friction holds it (Coulomb): the tip carries the share
+    ``W x_cm / x`` of the body's weight (``x`` its distance ahead of the rear
+    axle), so it holds while ``x`` is within its holding reach, and slides with
+    the body standing still beyond it. The reach is ``hold_reach`` times the
+    friction of the drag direction relative to a forward push: ``1 - claw *
+    lean⁺`` pushing the body forward, ``back_grip * (1 - claw * lean⁻)``
+    pulling it back, where ``lean`` (:func:`claw_lean`) says how far the claw
+    points forward (⁺) or backward (⁻): a claw skids when dragged along its
+    point and digs in when dragged against it. The rubber tip's give spreads
+    the change from holding to sliding over ``HOLD_SOFTNESS`` cm. A sub-step in
+    which the tip touches down or lifts off counts only its planted part (the
+    crossing is interpolated linearly). Returns shape ``(..., n)`` in cm.
     """
-    offset, _, contact, height = tip_offset(geometry, path[..., 0], path[..., 1], surface)
+    offset, pitch, contact, height = tip_offset(geometry, path[..., 0], path[..., 1], surface)
     d0, d1 = height[..., :-1], height[..., 1:]
     h0, h1 = offset[..., :-1], offset[..., 1:]
     c0, c1 = contact[..., :-1], contact[..., 1:]
@@ -197,7 +248,14 @@ def stroke_displacements(geometry: CrawlerGeometry, path: np.ndarray,
     moved = np.where(c0 & c1, h0 - h1, 0.0)
     moved = np.where(~c0 & c1, h_cross - h1, moved)  # touch-down part-way
     moved = np.where(c0 & ~c1, h0 - h_cross, moved)  # lift-off part-way
-    return surface.grip * np.where(moved < 0, surface.back_grip * moved, moved)
+    middle = 0.5 * (path[..., :-1, :] + path[..., 1:, :])
+    lean = claw_lean(geometry, middle[..., 0], middle[..., 1],
+                     0.5 * (pitch[..., :-1] + pitch[..., 1:]))
+    forward = 1.0 - geometry.claw * np.maximum(lean, 0.0)
+    backward = surface.back_grip * (1.0 - geometry.claw * np.maximum(-lean, 0.0))
+    reach = geometry.hold_reach * np.where(moved < 0, backward, forward)
+    holds = np.clip((reach - 0.5 * (h0 + h1)) / HOLD_SOFTNESS + 0.5, 0.0, 1.0)
+    return surface.grip * moved * holds
 
 
 def move_targets(rows: int, cols: int) -> np.ndarray:

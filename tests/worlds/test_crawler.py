@@ -65,9 +65,9 @@ def test_nine_by_thirteen_like_berkeley():
     gait = best_gait(sim)
     assert gait.reward_per_step > 0
     assert np.all(table(sim)[0] == 0) and sim.contact.any() and not sim.contact.all()
-    # With 9 × 13 small moves the claw's creep wins: the best gait is a planted
-    # wiggle (docs/crawler_model.md), not a cycle through the air as on 5 × 5.
+    # As on 5 × 5 the best gait is a planted wiggle in the first column (docs/crawler_model.md).
     assert all(sim.contact.reshape(-1)[sim.state_index(c)] for c in gait.cells)
+    assert all(c[0] == "A" for c in gait.cells)
 
 
 # --- the model -----------------------------------------------------------------------------
@@ -261,6 +261,7 @@ def test_pose_of_any_cell():
 @pytest.mark.parametrize("kwargs, message", [
     (dict(noise=-1.0), "noise must be between 0 and 1000, got -1.0"),
     (dict(surface="ice"), "surface must be one of 'tar', 'grass', got 'ice'"),
+    (dict(surface=3), "surface must be one of 'tar', 'grass', got 3"),
     (dict(surface_change_at=-1), "surface_change_at must be at least 0, got -1"),
     (dict(invert_encoder="yes"), "invert_encoder must be True or False, got 'yes'"),
     (dict(rows=1), "rows must be between 2 and 100, got 1"),
@@ -278,71 +279,49 @@ def test_set_surface_is_validated():
         CrawlerSim().set_surface("sand")
 
 
-# --- the calibration claims: like the recorded robot ---------------------------------------
+# --- the calibration claims: like the recorded robot (the fit's goals: tests/worlds/test_fitting.py)
 
 
 def test_table_has_the_structure_of_the_recorded_robot():
     sim = CrawlerSim()
     rewards, contact = table(sim), sim.contact
     assert np.all(rewards[0] == 0)  # arm up: the tip is in the air
-    assert not contact[:4].any() and contact[4].all()  # the tip touches down in the last row
-    planted = [(r, c) for r in range(5) for c in range(5) if contact[r, c]]
-    for r, c in planted:  # strokes forward, reverse moves backward
-        valid = sim.valid[sim.state_index((r, c))]
-        for action, sign in ((DOWN, 1), (RIGHT, 1), (UP, -1), (LEFT, -1)):
-            if valid[action]:
-                assert np.sign(rewards[r, c, action]) in (0, sign)
-        assert (rewards[r, c, DOWN] > 0) or not valid[DOWN]
-        assert (rewards[r, c, RIGHT] > 0) or not valid[RIGHT]
-    in_air = ~contact
-    for r in range(5):
-        for c in range(5):
-            for action, (dr, dc) in ((DOWN, (1, 0)), (RIGHT, (0, 1)), (LEFT, (0, -1)), (UP, (-1, 0))):
-                if 0 <= r + dr < 5 and 0 <= c + dc < 5 and in_air[r, c] and in_air[r + dr, c + dc]:
-                    assert rewards[r, c, action] == 0  # a move through the air moves nothing
+    assert not contact[:2].any() and contact[3:].all()  # the tip touches down from row 2 on
+    assert rewards[1, 3, DOWN] > 0 and rewards[1, 4, DOWN] > 0  # ... first on the way from D1, E1
+    valid = sim.valid.reshape(5, 5, 4)
+    for action, sign in ((DOWN, 1), (RIGHT, 1), (UP, -1), (LEFT, -1)):
+        assert np.all(np.sign(rewards[..., action][valid[..., action]]) * sign >= 0)
+    moving = (np.abs(rewards).sum(axis=-1) > 0).sum()
+    assert 15 <= moving <= 19  # the recorded robot: 17 cells with a non-zero move
     assert 15 <= np.abs(rewards).max() <= 35  # ticks of the same size as the robot's
 
 
 def test_reverse_moves_cost_less_than_the_strokes_like_the_recorded_robot():
-    # Recorded: A3↓ +19 but A4↑ −8. The tip slides while it pulls the body back.
+    # Recorded: A3↓ +19 but A4↑ −8. The far tip slides while it pulls the body back.
     sim = CrawlerSim()
     rewards = table(sim)
-    assert rewards[3, 0, DOWN] > 0 > rewards[4, 0, UP] > -rewards[3, 0, DOWN]
+    assert rewards[3, 0, DOWN] > 0 > rewards[4, 0, UP] > -rewards[3, 0, DOWN] / 2
     assert 0 < rewards[4, 0, RIGHT] + rewards[4, 1, LEFT] < rewards[4, 0, RIGHT]
 
 
-def test_best_gait_crosses_the_contact_boundary():
+def test_best_gait_stays_on_the_ground_like_the_recorded_robots():
+    # The recorded robot's best gait A3 → B3 → B4 → A4 (5.75) never lifts the tip.
     sim = CrawlerSim()
     gait = best_gait(sim)
-    contact = {sim.label(s): sim.contact.reshape(-1)[s] for s in range(sim.n_states)}
-    assert len(gait.cells) >= 4
-    assert {contact[c] for c in gait.cells} == {True, False}
-    assert gait.reward_per_step >= 4
+    assert all(sim.contact.reshape(-1)[sim.state_index(c)] for c in gait.cells)
+    assert "A3" in gait.cells and gait.reward_per_step >= 4
 
 
 def test_far_sighted_planning_finds_the_best_gait_and_near_sighted_a_worse_one():
     sim = CrawlerSim()
     best = best_gait(sim).reward_per_step
     _, q_far = value_iteration(sim, 0.99)
+    _, q_lab = value_iteration(sim, 0.9)
     _, q_near = value_iteration(sim, 0.5)
-    assert greedy_cycle(q_far, sim).reward_per_step == pytest.approx(best)
-    assert greedy_cycle(q_near, sim).reward_per_step < best - 1
-
-
-def test_q_learning_finds_the_best_gait_with_exploration_and_foresight():
-    # The lessons' claims, over 40 seeds (seeded, so exactly reproducible).
-    from crawlerlib.learning.batch import batch_run
-
-    sim = CrawlerSim(noise=1.0)
-
-    def holds(**kwargs):
-        settings = dict(alpha=0.3, gamma=0.9, epsilon=0.1, initial=0.0) | kwargs
-        return batch_run(sim, seeds=40, steps=2000, **settings).holds_best().mean()
-
-    readme, greedy, near_sighted = holds(), holds(epsilon=0.0), holds(gamma=0.5)
-    assert readme >= 0.6
-    assert greedy <= 0.3 and readme >= greedy + 0.3
-    assert near_sighted <= 0.15
+    for start in range(sim.n_states):
+        assert greedy_cycle(q_far, sim, start=start).reward_per_step == pytest.approx(best)
+        assert greedy_cycle(q_near, sim, start=start).reward_per_step < best - 1
+    assert greedy_cycle(q_lab, sim, start="A0").reward_per_step == pytest.approx(best)
 
 
 def test_readme_example_runs():

@@ -1,5 +1,6 @@
 """The crawler's physics: kinematics on hand-computed poses, contact, and the stroke integral."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -12,6 +13,7 @@ from crawlerlib.worlds.crawler_physics import (
     CrawlerGeometry,
     Surface,
     arm_points,
+    claw_lean,
     contact_map,
     displacement_table,
     joint_angles,
@@ -19,11 +21,15 @@ from crawlerlib.worlds.crawler_physics import (
     poses_along,
     rotate,
     settle,
+    tip_offset,
     to_ticks,
 )
 
 UP, DOWN, LEFT, RIGHT = range(4)
 GEOMETRY = CrawlerGeometry()
+#: The same robot with a round tip that always holds: the no-slip, reversible physics.
+ROUND_TIP = replace(GEOMETRY, claw=0.0, hold_reach=math.inf)
+FIRM = Surface("firm")  # grip 1 both ways
 
 
 def test_arm_straight_out_then_forearm_down():
@@ -80,10 +86,10 @@ def test_a_stroke_in_the_air_moves_nothing():
     assert np.all(table[0] == 0.0)
 
 
-def test_a_planted_tip_does_not_slip_on_tar_while_it_pushes_forward():
+def test_a_planted_tip_that_holds_does_not_slip():
     shoulder, elbow = joint_angles(GEOMETRY, 5, 5)
     path = joint_path(np.array([shoulder[4], elbow[1]]), np.array([shoulder[4], elbow[2]]), 20)
-    poses = poses_along(GEOMETRY, path, body_x=5.0)
+    poses = poses_along(ROUND_TIP, path, body_x=5.0, surface=FIRM)
     assert all(p.contact for p in poses)
     tips = np.array([p.tip for p in poses])
     assert tips[:, 0] == pytest.approx(np.full(len(poses), tips[0, 0]))
@@ -91,27 +97,59 @@ def test_a_planted_tip_does_not_slip_on_tar_while_it_pushes_forward():
     assert poses[-1].body_x > poses[0].body_x == 5.0  # pulling the tip back moves the body on
 
 
-def test_a_tip_pulling_the_body_back_slides_and_keeps_back_grip_of_the_motion():
-    shoulder, elbow = joint_angles(GEOMETRY, 5, 5)
-    path = joint_path(np.array([shoulder[4], elbow[2]]), np.array([shoulder[4], elbow[1]]), 20)
-    free, tar = poses_along(GEOMETRY, path, surface=ISOTROPIC_TAR), poses_along(GEOMETRY, path)
-    assert free[-1].body_x < 0  # pushing the tip forward pulls the body back ...
-    assert tar[-1].body_x == pytest.approx(TAR.back_grip * free[-1].body_x)  # ... but it slides
-    tips = np.array([p.tip for p in tar])
-    assert tips[-1, 0] > tips[0, 0]  # the tip slid forward over the tar
-
-
 def test_grip_is_the_fraction_of_the_stroke_that_moves_the_body():
     half = Surface("test", grip=0.5)
-    assert displacement_table(GEOMETRY, 5, 5, half) == pytest.approx(
-        0.5 * displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR))
+    assert displacement_table(ROUND_TIP, 5, 5, half) == pytest.approx(
+        0.5 * displacement_table(ROUND_TIP, 5, 5, FIRM))
 
 
-def test_back_grip_scales_only_the_backward_part_of_every_stroke():
-    free = displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR)
-    claw = displacement_table(GEOMETRY, 5, 5, Surface("test", back_grip=0.25))
-    # Every move here is forward or backward throughout, so the rule acts per move too.
-    assert claw == pytest.approx(np.where(free < 0, 0.25 * free, free))
+def test_a_tip_beyond_its_holding_reach_slides_and_the_body_stands():
+    # Coulomb: the farther ahead the tip, the less weight it carries, the sooner it slides.
+    free = displacement_table(ROUND_TIP, 5, 5, FIRM)
+    near = displacement_table(replace(ROUND_TIP, hold_reach=1.0), 5, 5, FIRM)
+    assert np.abs(free).max() > 1.0 and near == pytest.approx(0.0)  # every tip is > 1.5 cm ahead
+
+
+def test_back_grip_lets_backward_pulls_slide_sooner():
+    geometry = replace(ROUND_TIP, hold_reach=GEOMETRY.hold_reach)
+    free = displacement_table(geometry, 5, 5, FIRM)
+    for back_grip in (0.0, 0.5):
+        claw = displacement_table(geometry, 5, 5, Surface("test", back_grip=back_grip))
+        assert claw[free > 0] == pytest.approx(free[free > 0])  # forward pushes hold as before
+        assert np.all(claw[free < 0] >= free[free < 0] - 1e-12)  # backward pulls lose motion
+    nothing_back = displacement_table(geometry, 5, 5, Surface("test", back_grip=0.0))
+    assert nothing_back[free < 0] == pytest.approx(0.0)
+    # With an unlimited reach every tip holds: back_grip changes nothing.
+    assert displacement_table(ROUND_TIP, 5, 5, Surface("test", back_grip=0.3)) == pytest.approx(free)
+
+
+def test_the_claw_leans_with_the_forearm():
+    g = replace(GEOMETRY, claw_angle=0.0, claw_width=90.0)
+    # The forearm straight down: the claw (along it) points down, no lean.
+    assert claw_lean(g, -90.0, 0.0, 0.0) == pytest.approx(0.0)
+    assert claw_lean(g, -45.0, 0.0, 0.0) == pytest.approx(0.5)  # 45° forward of straight down
+    assert claw_lean(g, -135.0, 0.0, 0.0) == pytest.approx(-0.5)  # 45° behind it
+    assert claw_lean(g, -90.0, 0.0, np.radians(45.0)) == pytest.approx(0.5)  # the body pitched up
+    assert claw_lean(replace(g, claw_width=10.0), -45.0, 0.0, 0.0) == 1.0  # clipped
+
+
+def test_a_claw_pointing_forward_skids_when_it_pushes_the_body_forward():
+    # A claw digs in when dragged against its point and skids when dragged along it.
+    shoulder, elbow = joint_angles(GEOMETRY, 5, 5)
+    path = joint_path(np.array([shoulder[4], elbow[0]]), np.array([shoulder[4], elbow[1]]), 20)
+    _, pitch, contact, _ = tip_offset(ROUND_TIP, path[:, 0], path[:, 1])
+    forearm = path[:, 0] + path[:, 1] + np.degrees(pitch)
+    plain = replace(ROUND_TIP, hold_reach=60.0)
+    free = poses_along(plain, path, surface=FIRM)[-1].body_x
+    assert contact.all() and free > 0  # A4 → B4 pushes the body forward
+    moved = {}
+    for points, from_down in (("forward", 45.0), ("backward", -45.0)):
+        angle = -90.0 + from_down - forearm.mean()
+        g = replace(plain, claw=1.0, claw_angle=(angle + 180.0) % 360.0 - 180.0, claw_width=10.0)
+        assert np.all(claw_lean(g, path[:, 0], path[:, 1], pitch) == np.sign(from_down))
+        moved[points] = poses_along(g, path, surface=FIRM)[-1].body_x
+    assert moved["forward"] == pytest.approx(0.0, abs=1e-12)
+    assert moved["backward"] == pytest.approx(free)
 
 
 def test_surfaces_are_validated():
@@ -154,13 +192,13 @@ def wiggles(table):
                      if 0 <= r + dr < rows and 0 <= c + dc < cols])
 
 
-def test_reversing_a_move_undoes_it_with_the_same_grip_both_ways():
+def test_reversing_a_move_undoes_it_when_the_tip_always_holds():
     # Quasi-static and no slip either way: the reverse path returns the body exactly.
-    assert wiggles(displacement_table(GEOMETRY, 5, 5, ISOTROPIC_TAR)) == pytest.approx(0.0, abs=1e-12)
+    assert wiggles(displacement_table(ROUND_TIP, 5, 5, ISOTROPIC_TAR)) == pytest.approx(0.0, abs=1e-12)
 
 
-def test_with_a_claw_a_planted_wiggle_creeps_forward_and_never_back():
-    # Like the recorded robot (A3↓ +19 but A4↑ only −8): the tip slides on the way back.
+def test_on_tar_a_planted_wiggle_creeps_forward_and_never_back():
+    # Like the recorded robot (A3↓ +19 but A4↑ only −8): far tips slide on the way back.
     net = wiggles(displacement_table(GEOMETRY, 5, 5, TAR))
     assert np.all(net >= -1e-12) and net.max() > 0.5
 
@@ -187,7 +225,8 @@ def test_sub_steps_converge():
 
 
 def test_ticks_are_rounded_displacements():
-    assert to_ticks(np.array([0.14, 0.16, -0.16, 2.0]), GEOMETRY).tolist() == [1, 2, -2, 20]
+    millimetre = replace(GEOMETRY, tick_length=0.1)
+    assert to_ticks(np.array([0.14, 0.16, -0.16, 2.0]), millimetre).tolist() == [1, 2, -2, 20]
 
 
 @pytest.mark.parametrize("field, value, message", [
@@ -195,6 +234,10 @@ def test_ticks_are_rounded_displacements():
     ("substeps", 0, "substeps must be between 1 and 10000, got 0"),
     ("shoulder_range", (40.0, 200.0), "shoulder_range must be between -180 and 180, got 200.0"),
     ("elbow_range", 5.0, "elbow_range must be a pair of numbers"),
+    ("claw", 1.5, "claw must be between 0 and 1, got 1.5"),
+    ("claw_angle", 200.0, "claw_angle must be between -180 and 180, got 200.0"),
+    ("claw_width", 0.0, "claw_width must be in (0, 180], got 0.0"),
+    ("hold_reach", -1.0, "hold_reach must be greater than 0, got -1.0"),
 ])
 def test_geometry_is_validated(field, value, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
