@@ -8,7 +8,8 @@ watches, and a recorded history can be replayed into a learner later.
 An observer is any object with ``observe(transition) -> float | None`` (the
 TD error, if it has one). It may also have ``begin_episode()`` (clear
 eligibility traces) and ``needs_next_action = True`` (on-policy learners such
-as SARSA, which need the next action before they update).
+as SARSA, which need the next action before they update). The contracts are
+written down in :mod:`crawlerlib.learning.contracts`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from crawlerlib.learning import contracts
 from crawlerlib.learning.matching import check_same_world, tables_of
 
 
@@ -49,9 +51,11 @@ class Agent:
     """
 
     def __init__(self, policy) -> None:
-        if not callable(getattr(policy, "select", None)):
-            raise ValueError(f"policy must be a crawlerlib policy (with select(state, mask)), "
-                             f"e.g. cl.EpsilonGreedy(Q, epsilon=0.1); got {policy!r}")
+        if not isinstance(policy, contracts.Policy):
+            lacks = ", ".join(contracts.missing(policy, contracts.Policy))
+            raise ValueError(f"policy must be a crawlerlib policy, e.g. cl.EpsilonGreedy(Q, "
+                             f"epsilon=0.1); got {policy!r}, which has no {lacks} (see "
+                             f"crawlerlib.learning.contracts.Policy)")
         self.policy = policy
         self.observers: list = []
         self.state = None
@@ -65,7 +69,7 @@ class Agent:
             ValueError: it has no ``observe``, or it learns into a Q-table of another
                 world than the policy's (another size or other possible moves).
         """
-        if not callable(getattr(observer, "observe", None)):
+        if not isinstance(observer, contracts.Observer):
             raise ValueError(f"an observer needs an observe(transition) method, got {observer!r}")
         learner = f"the Q-table of the learner {type(observer).__name__}"
         for name, table in tables_of(self):
@@ -81,9 +85,8 @@ class Agent:
         self.mask = (info or {}).get("action_mask")
         self._next_action = None
         for observer in self.observers:
-            begin = getattr(observer, "begin_episode", None)
-            if begin is not None:
-                begin()
+            if contracts.hears_episodes(type(observer)):
+                observer.begin_episode()
 
     def choose_action(self) -> int:
         """The action for the current state (chosen once, then remembered)."""

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crawlerlib._validate import check_int
+from crawlerlib.learning import contracts
 from crawlerlib.learning.agent import Agent, Transition
 from crawlerlib.learning.matching import check_agent_fits
 from crawlerlib.learning.policies import NothingQueued
@@ -82,7 +83,7 @@ class History:
         count, episode = 0, None
         for t, ep in zip(self.transitions(), self.episode, strict=True):
             for learner in learners:
-                if ep != episode and hasattr(learner, "begin_episode"):
+                if ep != episode and contracts.hears_episodes(type(learner)):
                     learner.begin_episode()
                 learner.observe(t)
             episode, count = ep, count + 1
@@ -210,7 +211,7 @@ class Experiment:
             self.total_steps += 1
             self._episode_reward += transition.reward
             self.total_reward += transition.reward
-            epsilon = getattr(self.agent.policy, "epsilon", np.nan)
+            epsilon = self.agent.policy.parameters().get("epsilon", np.nan)
             self.history.append(self.episode, transition, td_error, epsilon)
             record = StepRecord(self.episode, self.step_in_episode, transition, td_error)
             for callback in self.step_observers:
@@ -273,7 +274,7 @@ class Experiment:
 
 def _checked_env(env, agent: Agent):
     """An environment must have Gymnasium's reset() and step(), and fit the agent's tables."""
-    if not (callable(getattr(env, "reset", None)) and callable(getattr(env, "step", None))):
+    if not isinstance(env, contracts.Environment):
         raise ValueError(f"env must be an environment with reset() and step(), such as "
                          f"cl.CrawlerSim() or cl.GridWorld(5, 5); got {env!r}")
     check_agent_fits(agent, env)

@@ -51,13 +51,13 @@ class TDLearner:
         Raises:
             ValueError: the reward is not finite, or a state or the action is not in the table.
         """
-        n, reward = self.Q.n_states, t.reward
+        Q, s, a, reward = self.Q, t.state, t.action, t.reward
         try:  # quick tests at every step; _problem() finds the words
-            if 0 <= t.state < n and 0 <= t.action < N_ACTIONS and 0 <= t.next_state < n \
+            if -1 < s < Q.n_states and -1 < a < N_ACTIONS and -1 < t.next_state < Q.n_states \
                     and reward - reward == 0.0:  # false for nan and ±inf
                 # .item() gives a Python float: quicker arithmetic than a numpy scalar. It
                 # (and the target's indexing) refuses a float or a bool as a state or action.
-                return self.target(t) - self.Q.values.item(t.state, t.action)
+                return self.target(t) - Q.values.item(s, a)
         except (TypeError, IndexError):
             if self._problem(t) is None:
                 raise  # a bug elsewhere, not in the transition

@@ -66,10 +66,9 @@ def _mask_list(mask, n: int) -> list:
     """The mask as a list of flags (true: possible); all ``n`` possible when there is no mask."""
     if mask is None:
         return [True] * n
-    array = np.asarray(mask)
-    if array.shape != (n,):
+    ok = mask.tolist() if type(mask) is np.ndarray else np.asarray(mask).tolist()
+    if len(ok) != n or type(ok[0]) is list:  # quicker than comparing shapes
         raise ValueError(_wrong_mask(mask, n))
-    ok = array.tolist()
     if not any(ok):
         raise ValueError("no action is possible in this state (the action mask is all zero)")
     return ok
@@ -114,6 +113,10 @@ class Policy:
 
     def after_step(self) -> None:
         """Called once after every step (decaying policies use it)."""
+
+    def parameters(self) -> dict[str, float]:
+        """The parameters worth logging at each step (the experiment's history keeps ε)."""
+        return {}
 
     def plan_next(self, state, mask=None) -> tuple[int, bool]:
         """The next action, chosen early for an on-policy learner such as SARSA.
@@ -265,6 +268,9 @@ class EpsilonGreedy(Policy):
             # decay_steps steps reach min_epsilon exactly, not a rounding error above it
             self.epsilon = self.min_epsilon if left < self.min_epsilon + 1e-9 * step else left
 
+    def parameters(self) -> dict[str, float]:
+        return {"epsilon": self._epsilon}
+
     def __repr__(self) -> str:
         return f"EpsilonGreedy(epsilon={self.epsilon:g}, decay={self.decay!r})"
 
@@ -305,6 +311,9 @@ class Softmax(Policy):
                               -np.inf)
         weights = np.exp(scaled)
         return weights / weights.sum()
+
+    def parameters(self) -> dict[str, float]:
+        return {"temperature": self._temperature}
 
     def __repr__(self) -> str:
         return f"Softmax(temperature={self.temperature:g})"
@@ -373,6 +382,10 @@ class HumanTrainer(Policy):
                 raise ValueError("'greedy' needs the trainer to know the Q-table: HumanTrainer(Q)")
             return self._pick(best_actions(self._action_values(state), mask))
         return int(choice)
+
+    def parameters(self) -> dict[str, float]:
+        """The fallback policy's, when there is one (it acts when nothing is queued)."""
+        return {} if self.fallback is None else self.fallback.parameters()
 
     def plan_next(self, state, mask=None) -> tuple[int, bool]:
         """With nothing queued, the greedy action stands in for an on-policy learner,

@@ -354,3 +354,47 @@ def test_a_mismatched_table_no_longer_fails_mid_run_with_an_index_error():
         assert "6 × 6" in str(error)
     else:
         pytest.fail("a 5 × 5 table ran on a 6 × 6 world")
+
+
+# --- the written contracts ------------------------------------------------------------------
+
+
+def test_crawlerlib_s_parts_fit_the_written_contracts():
+    from crawlerlib.learning import contracts
+
+    world = cl.GridWorld(2, 3)
+    Q = cl.QTable(world)
+    for policy in (cl.EpsilonGreedy(Q), cl.Greedy(Q), cl.Softmax(Q), cl.RandomPolicy(),
+                   cl.HumanTrainer(Q)):
+        assert isinstance(policy, contracts.Policy), policy
+    for learner in (cl.QLearning(Q), cl.Sarsa(Q), cl.QLambda(Q), cl.SarsaLambda(Q)):
+        assert isinstance(learner, contracts.EpisodeObserver), learner
+    for env in (world, cl.recorded_robot(), cl.CrawlerSim()):
+        assert isinstance(env, contracts.TabularWorld), env
+    assert contracts.missing(object(), contracts.TabularWorld) == ["cols", "reset", "rows",
+                                                                   "step", "valid"]
+
+
+def test_a_policy_that_would_fail_on_its_first_step_is_refused_naming_what_it_lacks():
+    class OnlySelect:
+        def select(self, state, mask=None):
+            return 0
+
+    with pytest.raises(ValueError, match="has no after_step, parameters, plan_next"):
+        cl.Agent(OnlySelect())
+
+
+def test_the_history_logs_what_the_policy_reports():
+    world = corridor()
+    Q = cl.QTable(world)
+
+    class Reporting(cl.Greedy):  # no epsilon attribute: it reports one
+        def parameters(self):
+            return {"epsilon": 0.42}
+
+    history = cl.Experiment(cl.Agent(Reporting(Q)), world, steps=5).run()
+    assert history.epsilon == [0.42] * 5
+    history = cl.Experiment(cl.Agent(cl.Softmax(Q, 2.0)), world, steps=3).run()
+    assert np.all(np.isnan(history.epsilon))
+    assert cl.Softmax(Q, 2.0).parameters() == {"temperature": 2.0}
+    assert cl.HumanTrainer(Q, fallback=cl.EpsilonGreedy(Q, 0.3)).parameters() == {"epsilon": 0.3}
