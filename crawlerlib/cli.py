@@ -24,6 +24,7 @@ import warnings
 from crawlerlib._cli_safety import StopOnSignals, save_problem
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.batch import ALGORITHMS
+from crawlerlib.learning.settings import LAB_SETTINGS
 
 #: Steps of history a run keeps (its report needs the last 100; a run of a million
 #: steps would otherwise keep them all in memory).
@@ -40,20 +41,32 @@ def build_parser() -> argparse.ArgumentParser:
     ports = commands.add_parser("ports", help="list the serial ports of this computer")
     ports.set_defaults(run=_ports)
 
-    learn = commands.add_parser("learn", help="learn a gait headless (or run a saved policy)")
+    learn = commands.add_parser(
+        "learn", help="learn a gait headless (or run a saved policy)",
+        description="Learn a gait headless on the simulator or the robot, or run a saved "
+                    "policy greedily.",
+        epilog="The learning defaults (--algorithm, --alpha, --gamma, --epsilon, --initial) "
+               "are cl.LAB_SETTINGS, the settings the lessons teach (crawlerlib/learning/"
+               "settings.py; how often they learn the best gait: docs/performance.md).")
     where = learn.add_mutually_exclusive_group(required=True)
     where.add_argument("--robot", metavar="PORT",
                        help="the robot's port: /dev/ttyUSB0, COM3, socket://host:port, ...")
     where.add_argument("--sim", action="store_true", help="the simulated crawler (CrawlerSim)")
-    learn.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="q_learning")
+    lab = LAB_SETTINGS
+    learn.add_argument("--algorithm", choices=tuple(ALGORITHMS), default=lab["algorithm"],
+                       help="the learner (default: %(default)s)")
     learn.add_argument("--steps", type=int, default=300, help="steps per episode (300)")
     learn.add_argument("--episodes", type=int, default=1, help="episodes (1)")
-    learn.add_argument("--alpha", type=float, default=0.5, help="learning rate α (0.5)")
-    learn.add_argument("--gamma", type=float, default=0.9, help="discount γ (0.9)")
-    learn.add_argument("--epsilon", type=float, default=0.2, help="exploration rate ε (0.2)")
+    learn.add_argument("--alpha", type=float, default=lab["alpha"],
+                       help="learning rate α (default: %(default)g)")
+    learn.add_argument("--gamma", type=float, default=lab["gamma"],
+                       help="discount γ, below 1 (default: %(default)g)")
+    learn.add_argument("--epsilon", type=float, default=lab["epsilon"],
+                       help="exploration rate ε (default: %(default)g)")
     learn.add_argument("--lam", type=float, default=0.8, help="λ of the trace learners (0.8)")
-    learn.add_argument("--initial", type=float, default=40.0,
-                       help="initial Q-values (40: optimistic, so every move gets tried)")
+    learn.add_argument("--initial", type=float, default=lab["initial"],
+                       help="initial Q-values; high is optimistic, so every move gets tried "
+                            "(default: %(default)g)")
     learn.add_argument("--seed", type=int, default=None, help="seed (reproducible runs)")
     learn.add_argument("--load", metavar="FILE", help="start from this saved Q-table")
     learn.add_argument("--save", metavar="FILE", help="save the Q-table here (checkpointed)")

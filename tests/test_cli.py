@@ -273,3 +273,19 @@ def test_grade_names_a_bad_folder_timeout_or_csv(tmp_path, capsys):
                                                           "--timeout", "0")
     err = refused(capsys, "grade", str(tmp_path), "--csv", "")
     assert "--csv needs a file name, e.g. --csv grades.csv" in err
+
+
+# --- the defaults ----------------------------------------------------------------------------
+
+
+def test_learn_s_defaults_are_the_lab_settings_and_the_help_says_so(capsys):
+    from crawlerlib.cli import build_parser
+
+    args = build_parser().parse_args(["learn", "--sim"])
+    for name, value in cl.LAB_SETTINGS.items():
+        assert getattr(args, name) == value, name
+    with pytest.raises(SystemExit):
+        main(["learn", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "cl.LAB_SETTINGS" in text and "crawlerlib/learning/settings.py" in text
+    assert f"(default: {cl.LAB_SETTINGS['alpha']:g})" in text
