@@ -21,7 +21,12 @@
 #define SETTLE_FRAMES 2
 #endif
 
-/* A partial frame not completed within this many ms of its last byte is discarded. */
+/* Both pulses go out one after the other in each frame, with room to spare. */
+#if FRAME_US < 2 * 2500 + 1000
+#error "FRAME_US must leave room for two 2.5 ms pulses (at least 6000 us)"
+#endif
+
+/* A partial frame not completed within this many us of its last byte is discarded. */
 #define TORN_FRAME_US 100000UL
 
 /* Hobby-servo pulse widths (microseconds) that SET_SERVO_POSITION may set. */

@@ -79,11 +79,11 @@ static void sweep(uint16_t ax, uint16_t ay, uint16_t bx, uint16_t by)
 {
     PORTB |= _BV(LED_BIT);
     for (uint8_t i = 1; i <= MOVE_FRAMES; i++) {
-        servo_wait_frame();
         servo_set(setup.x.pin, (uint16_t)(ax + ((int32_t)bx - ax) * i / MOVE_FRAMES));
         servo_set(setup.y.pin, (uint16_t)(ay + ((int32_t)by - ay) * i / MOVE_FRAMES));
+        servo_wait_frame();  /* the frame that starts now sends step i */
     }
-    for (uint8_t i = 0; i < 2 + SETTLE_FRAMES; i++)
+    for (uint8_t i = 0; i < 1 + SETTLE_FRAMES; i++)
         servo_wait_frame();
     PORTB &= (uint8_t)~_BV(LED_BIT);
 }

@@ -81,8 +81,11 @@ int main(void)
     for (;;) {
         int16_t byte = uart_read();
         if (byte >= 0) {
+            uint32_t now = clock_us();
+            if (parser.count > 0 && now - last_byte_us > TORN_FRAME_US)
+                parser_discard(&parser);  /* the frame so far is torn: this byte starts anew */
             parser_push(&parser, (uint8_t)byte);
-            last_byte_us = clock_us();
+            last_byte_us = now;
             event_t event;
             while (parser_next(&parser, &event) != EVENT_NONE) {
                 handle(&event);
@@ -92,6 +95,6 @@ int main(void)
         }
         if (parser.count > 0 && clock_us() - last_byte_us > TORN_FRAME_US)
             parser_discard(&parser);
-        clock_idle();
+        uart_idle();
     }
 }

@@ -67,11 +67,15 @@ void servo_wait_frame(void)
     uint32_t start;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { start = frames; }
     for (;;) {
-        uint32_t now;
-        ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { now = frames; }
-        if (now != start)
+        cli();  /* check and sleep with interrupts off: see uart_idle() */
+        if (frames != start) {
+            sei();
             return;
-        clock_idle();
+        }
+        sleep_enable();
+        sei();
+        sleep_cpu();
+        sleep_disable();
     }
 }
 
@@ -84,9 +88,4 @@ uint32_t clock_us(void)
         since = (uint16_t)(TCNT1 - frame_start);
     }
     return f * FRAME_US + since / COUNTS_PER_US;
-}
-
-void clock_idle(void)
-{
-    sleep_mode();  /* the next pulse edge (at most FRAME_US away) or a received byte wakes us */
 }

@@ -10,11 +10,9 @@
 void servo_init(uint16_t pulse_a_us, uint16_t pulse_b_us);
 /* Set the pulse width of output SERVO_PIN_A or SERVO_PIN_B from the next frame on. */
 void servo_set(uint8_t pin, uint16_t pulse_us);
-/* Sleep until the next frame starts. */
+/* Sleep until the next frame starts (sleeping saves power, and time in simavr). */
 void servo_wait_frame(void);
 /* Microseconds since power-on (wraps after 71 minutes: compare differences only). */
 uint32_t clock_us(void);
-/* Sleep until an interrupt (a received byte, a pulse edge): saves power, and time in simavr. */
-void clock_idle(void);
 
 #endif

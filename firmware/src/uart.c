@@ -4,6 +4,7 @@
 
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 
 #include "config.h"
 
@@ -37,6 +38,20 @@ int16_t uart_read(void)
     uint8_t byte = rx_ring[rx_tail];
     rx_tail = (uint8_t)((rx_tail + 1) & (RX_SIZE - 1));
     return byte;
+}
+
+void uart_idle(void)
+{
+    /* With interrupts off, check and sleep: `sei` takes effect after the next instruction,
+     * so a byte that arrives between the check and the sleep still wakes us at once. */
+    cli();
+    if (rx_tail == rx_head) {
+        sleep_enable();
+        sei();
+        sleep_cpu();
+        sleep_disable();
+    }
+    sei();
 }
 
 void uart_write(const uint8_t *data, uint8_t length)

@@ -6,6 +6,8 @@
 void uart_init(void);
 /* The next received byte (0..255), or -1 if none is waiting. */
 int16_t uart_read(void);
+/* Sleep until the next interrupt, unless a received byte is already waiting. */
+void uart_idle(void);
 /* Send bytes; returns when the last one is in the transmitter. */
 void uart_write(const uint8_t *data, uint8_t length);
 
