@@ -40,6 +40,7 @@ from crawlerlib.lessons.floors import (
     changing_floors,
     exploration_table,
     floor_table,
+    slippery_floor,
     spread,
     subset,
 )

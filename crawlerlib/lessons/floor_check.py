@@ -19,6 +19,9 @@ ALPHAS = (0.1, 0.3, 0.5, 0.7, 0.9)
 EPSILONS = (0.0, 0.02, 0.05, 0.1, 0.2)
 #: Within this share of the best setting's reward passes.
 SHARE = 0.95
+#: The discount of the experiment: far-sighted enough that the values planned for tar
+#: lead back to the tar gait from every cell of the simulator.
+GAMMA = 0.95
 
 
 def floor_experiment(alpha, epsilon, *, seeds: int = 30, noise: float = 1.5, steps_per_floor: int = 1000):
@@ -34,10 +37,11 @@ def floor_experiment(alpha, epsilon, *, seeds: int = 30, noise: float = 1.5, ste
     from crawlerlib.worlds.crawler import CrawlerSim
 
     tar, grass = CrawlerSim(), CrawlerSim(surface="grass")
-    planned = value_iteration(tar, gamma=0.9)[1]
+    planned = value_iteration(tar, gamma=GAMMA)[1]
     gait = best_gait(tar)
     runs = changing_floors([tar, grass, tar, grass], steps_per_floor=steps_per_floor, alpha=alpha,
-                           epsilon=epsilon, noise=noise, seeds=seeds, Q0=planned, start=gait.cells[0])
+                           epsilon=epsilon, gamma=GAMMA, noise=noise, seeds=seeds, Q0=planned,
+                           start=gait.cells[0])
     frozen = (gait.reward_per_step + cycle_reward(grass, gait.cells)) / 2
     return runs, frozen
 

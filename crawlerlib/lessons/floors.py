@@ -241,3 +241,15 @@ def subset(runs: FloorRuns, keep: np.ndarray) -> FloorRuns:
     return FloorRuns(runs.rewards[keep], runs.Q[keep], runs.states[keep], runs.floors,
                      runs.steps_per_floor, runs.alpha[keep], runs.epsilon[keep], runs.epsilons[keep],
                      runs.sigma[keep], runs.temperature[keep])
+
+
+def slippery_floor(world):
+    """The world on a made-up slippery floor: every move that moves the body forward earns
+    half as much, every move that pushes it back costs half as much again.
+
+    A fixed table, for lessons and tests that need "the ground changed" without depending
+    on the simulator's calibration.
+    """
+    other = as_gridworld(world).copy()
+    other.rewards[...] = np.where(other.rewards > 0, 0.5 * other.rewards, 1.5 * other.rewards)
+    return other

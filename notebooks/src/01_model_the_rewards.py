@@ -65,7 +65,7 @@ for row in range(5):
         if row == 2:
             my_model.set_reward(cell, "DOWN", 10)     # touch down
 ### END SOLUTION
-editor = cl.ui.RewardEditor(my_model)
+editor = cl.ui.RewardEditor(my_model, simple=True)
 editor
 
 # %%

@@ -219,8 +219,9 @@ print(cl.lessons.sweep_table(runs, by="gamma", show_gait=True))
 # another one. The paper asks what the learning rate α does then. Its experiment, as the
 # paper ran it: the robot has learned the tar gait (it starts from the values planned for
 # tar), walks 1000 steps on tar, is carried onto grass and walks 2000 more, learning all
-# the time with noisy rewards (σ = 1.5 ticks) and ε = 0.1; α ∈ {0.1, 0.5, 0.9}, 40 seeds
-# each. The yardstick is a **frozen** robot that stops learning and keeps walking the tar
+# the time with noisy rewards (σ = 1.5 ticks), ε = 0.1 and γ = 0.95 (far-sighted enough
+# that the tar values lead back to the tar gait from every cell); α ∈ {0.1, 0.5, 0.9},
+# 40 seeds each. The yardstick is a **frozen** robot that stops learning and keeps walking the tar
 # gait.
 #
 # **Predict** before you run: which α earns most in the first 500 steps on grass? Which
@@ -230,10 +231,10 @@ print(cl.lessons.sweep_table(runs, by="gamma", show_gait=True))
 # %%
 tar, grass = cl.CrawlerSim(), cl.CrawlerSim(surface="grass")
 tar_gait, grass_best = cl.best_gait(tar), cl.best_gait(grass)
-planned = cl.value_iteration(tar, gamma=0.9)[1]
+planned = cl.value_iteration(tar, gamma=0.95)[1]
 frozen_on_grass = cl.lessons.cycle_reward(grass, tar_gait.cells)
 carried = cl.lessons.changing_floors([tar, grass, grass], steps_per_floor=1000, alpha=[0.1, 0.5, 0.9],
-                                     epsilon=0.1, noise=1.5, seeds=40, Q0=planned,
+                                     gamma=0.95, epsilon=0.1, noise=1.5, seeds=40, Q0=planned,
                                      start=tar_gait.cells[0])
 print(f"tar gait {tar_gait}; on grass it earns {frozen_on_grass:.2f}; best grass gait {grass_best}")
 print(cl.lessons.floor_table(carried, block=500, frozen=[tar_gait.reward_per_step] + [frozen_on_grass] * 2,
@@ -250,18 +251,21 @@ change = ax.axvline(1000, color="#6d4c41", ls="--", lw=1)
 legend = ax.legend(loc="lower right", fontsize=8)
 
 # %% [markdown]
-# Read the table row by row. When the ground changes, everyone's reward drops at once —
-# the learners' even below the frozen robot's, for a while: the tar values are now wrong
-# everywhere, the visited moves' values fall, the untried ones start to look better, and
-# the robot tries them. The last columns say how that ends for each α; the first block
-# that beats the frozen robot says how long learning costs before it pays. Compare with
-# your prediction: where were you wrong, and why?
+# Read the table row by row and compare it with your prediction. What does each α earn on
+# tar, just after the change, and at the end? Does a learning robot earn more than the
+# frozen one at all within these 2000 steps on grass — and from which block on? Right
+# after a change the old values are wrong everywhere: the visited moves' values fall,
+# untried ones start to look better, and the robot tries them — which costs reward before
+# it pays. The last columns say how often each α ends with the best grass gait (or within
+# 5 % of it). Where were you wrong, and why?
 
+# %% [markdown]
 # ### Exercise 3 — a new floor every 1000 steps
 #
 # Your robot is moved to a new floor every 1000 steps: tar, grass, tar, grass, starting
-# with the tar values, noisy rewards (σ = 1.5). Choose α and ε so that it earns as much as
-# possible over the 4000 steps. Think first: what does a change of floor need from α?
+# with the tar values, noisy rewards (σ = 1.5), γ = 0.95. Choose α and ε so that it earns
+# as much as possible over the 4000 steps. Think first: what does a change of floor need
+# from α?
 # What does ε cost, and does the robot need it to find the new gait? The check runs your
 # settings over 30 seeds and compares them with other settings; several pass.
 
@@ -288,7 +292,8 @@ cl.lessons.check_floor_settings(my_alpha, my_epsilon)
 # fit the robot's grid.
 
 # %%
-run = int(np.flatnonzero(carried.alpha == 0.5)[0])        # one of the α = 0.5 runs on grass
+final = [g.reward_per_step for g in carried.final_gaits()]
+run = max(np.flatnonzero(carried.alpha == 0.5), key=lambda i: final[i])   # the best α = 0.5 run
 Q = cl.QTable(grass)
 Q.values[:] = carried.Q[run]
 path = cl.lessons.scratch_folder() / "grass_q.npz"

@@ -230,18 +230,28 @@ print(cl.lessons.exploration_table(
 # exploring; where the values move — at the start, or after the ground changed — it
 # explores again. σ, in ticks, says how big a change counts. `cl.VDBE` is a policy and an
 # observer at once (it must see the values change). Watch ε at the robot's state on the
-# simulator, tar until step 1500, then grass:
+# recorded robot; at step 1500 its floor turns slippery (`cl.lessons.slippery_floor`:
+# every forward move earns half, every backward move costs half as much again):
 
 # %%
-ground = cl.CrawlerSim(surface_change_at=1500)
-Q = cl.QTable(ground)
+robot = cl.recorded_robot()
+slippery = cl.lessons.slippery_floor(robot)
+Q = cl.QTable(robot)
 vdbe = cl.VDBE(Q, sigma=1.0, seed=0)
 agent = cl.Agent(vdbe)
 agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
 agent.add_observer(vdbe)
-run = cl.Experiment(agent, ground, steps=3000, seed=0)
+run = cl.Experiment(agent, robot, steps=3000, seed=0)
 at_state = []
-run.add_step_observer(lambda experiment, record: at_state.append(vdbe.epsilon_of(ground.state)))
+
+
+def watch(experiment, record):
+    at_state.append(vdbe.epsilon_of(robot.state))
+    if len(at_state) == 1500:
+        robot.rewards[...] = slippery.rewards      # the floor changes under the robot
+
+
+run.add_step_observer(watch)
 walked = run.run()
 for start in range(0, 3000, 500):
     print(f"steps {start + 1:>4}–{start + 500}: mean ε(s) {sum(at_state[start:start + 500]) / 500:.3f}, "

@@ -56,20 +56,39 @@ def test_one_step_moves_epsilon_by_delta_towards_the_pull():
     assert math.isclose(vdbe.epsilons[0], 0.25 * _pull(2.0, 2.0) + 0.75 * 0.5)
 
 
+def grass_of(world):
+    """Another ground for the recorded robot: every stroke earns less and lifting costs more
+    (a fixed table, so this test does not depend on the simulator's calibration)."""
+    other = world.copy()
+    other.rewards[...] = np.where(world.rewards > 0, 0.5 * world.rewards, 1.5 * world.rewards)
+    return other
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_epsilon_falls_where_values_settle_and_rises_after_the_surface_change(seed):
-    env = cl.CrawlerSim(surface_change_at=3000, seed=seed)
-    _, vdbe, agent = learner_and_vdbe(env, sigma=1.0, seed=seed)
-    _, at_state = epsilon_history(env, vdbe, agent, 4500, seed)
+    robot = cl.recorded_robot()
+    grass = grass_of(robot).rewards.copy()
+    _, vdbe, agent = learner_and_vdbe(robot, sigma=1.0, seed=seed)
+    experiment = cl.Experiment(agent, robot, steps=4500, seed=seed)
+    seen = []
+
+    def watch(e, record):
+        seen.append(vdbe.epsilon_of(robot.state))
+        if len(seen) == 3000:
+            robot.rewards[...] = grass           # the ground changes under the robot
+
+    experiment.add_step_observer(watch)
+    experiment.run()
+    at_state = np.array(seen)
     assert at_state[:50].mean() > 0.5                    # at first it explores
-    assert at_state[2800:3000].max() < 0.01              # settled on tar: it has stopped exploring
-    assert at_state[3000:3300].max() > 0.5               # the grass changes the values: it explores again
+    assert at_state[2800:3000].max() < 0.01              # settled: it has stopped exploring
+    assert at_state[3000:3300].max() > 0.5               # the new ground moves the values: explores again
 
 
 def test_the_learner_may_come_before_or_after_it():
     runs = []
     for first in (True, False):
-        env = cl.CrawlerSim(noise=1.0, seed=3)
+        env = cl.recorded_robot(noise=1.0, seed=3)
         _, vdbe, agent = learner_and_vdbe(env, learner_first=first, seed=3)
         runs.append(epsilon_history(env, vdbe, agent, 500, 3)[0])
     assert np.array_equal(*runs)

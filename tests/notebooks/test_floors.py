@@ -27,7 +27,7 @@ def test_the_floor_changes_after_the_given_steps():
 
 
 def test_settings_are_combined_and_seeded():
-    floors = [cl.CrawlerSim(), cl.CrawlerSim(surface="grass")]
+    floors = [cl.recorded_robot(), cl.recorded_robot(slip=0.0)]
     a = changing_floors(floors, steps_per_floor=50, alpha=[0.1, 0.9], epsilon=[0.0, 0.2], noise=1.5, seeds=4)
     b = changing_floors(floors, steps_per_floor=50, alpha=[0.1, 0.9], epsilon=[0.0, 0.2], noise=1.5, seeds=4)
     assert np.array_equal(a.rewards, b.rewards) and len(a.rewards) == 16
@@ -39,9 +39,11 @@ def test_settings_are_combined_and_seeded():
 
 
 def test_a_learner_on_a_changed_floor_finds_its_new_best_gait():
-    grass = cl.CrawlerSim(surface="grass")
-    runs = changing_floors([grass], steps_per_floor=3000, alpha=0.5, epsilon=0.2, noise=0.0, seeds=20)
-    best = cl.best_gait(grass).reward_per_step
+    robot = cl.recorded_robot()
+    moved = robot.copy()
+    moved.rewards[...] = np.where(robot.rewards > 0, 0.5 * robot.rewards, 1.5 * robot.rewards)
+    runs = changing_floors([robot, moved], steps_per_floor=3000, alpha=0.5, epsilon=0.2, noise=0.0, seeds=20)
+    best = cl.best_gait(moved).reward_per_step
     assert np.mean([g.reward_per_step >= best - 1e-9 for g in runs.final_gaits()]) >= 0.5
 
 

@@ -31,26 +31,32 @@ def share_best(result):
 # --- lesson 01 ---------------------------------------------------------------------------
 
 
-def test_01_the_simulators_best_gait_walks_backwards_on_the_real_robot(robot):
-    sim_best = cl.best_gait(cl.CrawlerSim())
-    assert cycle_reward(robot, sim_best.cells) < 0 < sim_best.reward_per_step
+def test_01_the_reference_model_plans_a_gait_within_5_percent_and_the_cycles_of_exercise_2(robot):
+    """The teacher's note: the reasoned model plans A3 → A4 (5.50, within 5 % of 5.75); exercise 2:
+    (b) walks farthest in 300 moves although (a) earns more per round."""
+    from crawlerlib.lessons.model_check import check_reward_model
 
-
-def test_01_the_reference_model_gets_the_signs_right_but_plans_a_worse_gait():
-    sim = cl.CrawlerSim()
     model = cl.GridWorld(5, 5)
     for row in range(5):
         for col in range(5):
             cell = cl.cell_label(row, col)
-            if sim.contact[row, col]:
-                for action, reward in (("RIGHT", 20), ("LEFT", -20), ("DOWN", 20), ("UP", -20)):
-                    model.set_reward(cell, action, reward)
-            elif row + 1 < 5 and sim.contact[row + 1, col]:
-                model.set_reward(cell, "DOWN", 5)
-    truth, mine, valid = sim.expected_rewards, model.expected_rewards, sim.valid
-    assert np.all(np.sign(mine[valid]) == np.sign(truth[valid]))
-    planned = cycle_reward(sim, cl.best_gait(model).cells)
-    assert 0 < planned < cl.best_gait(sim).reward_per_step
+            if row >= 3:
+                model.set_reward(cell, "RIGHT", 15)
+                model.set_reward(cell, "LEFT", -10)
+                model.set_reward(cell, "UP", -5 - 5 * col)
+            if row == 3:
+                model.set_reward(cell, "DOWN", 20)
+            if row == 2:
+                model.set_reward(cell, "DOWN", 10)
+    planned = cl.best_gait(model)
+    assert planned.cells == ["A3", "A4"] and cycle_reward(robot, planned.cells) == pytest.approx(5.5)
+    assert cycle_reward(robot, planned.cells) >= 0.95 * cl.best_gait(robot).reward_per_step
+    assert check_reward_model(model)
+    cycles = {"a": ["A2", "A3", "B3", "C3", "D3", "E3", "E2", "D2", "C2", "B2"],
+              "b": ["A3", "B3", "B4", "A4"], "c": ["A3", "A4"]}
+    per_round = {k: cycle_reward(robot, c) * len(c) for k, c in cycles.items()}
+    per_step = {k: cycle_reward(robot, c) for k, c in cycles.items()}
+    assert max(per_round, key=per_round.get) == "a" and max(per_step, key=per_step.get) == "b"
 
 
 # --- lesson 02 ---------------------------------------------------------------------------
@@ -83,50 +89,17 @@ def test_03_with_gamma_05_no_run_finds_the_best_gait_and_they_walk_backwards(rob
     assert np.mean([g.reward_per_step < 0 for g in runs.greedy_gaits()]) >= 0.95
 
 
-def test_03_alpha_on_the_noisy_simulator_too_small_is_slow_too_large_is_shaky():
-    noisy = cl.CrawlerSim(noise=5.0)
-    runs = cl.batch_run(noisy, "q_learning", seeds=SEEDS[:100], steps=2000,
-                        alpha=[0.05, 0.2, 0.9], gamma=0.9, epsilon=0.2)
-    share = {a: share_best(runs.select(alpha=a)) for a in (0.05, 0.2, 0.9)}
-    assert share[0.2] > share[0.05] + 0.3 and share[0.2] > share[0.9] + 0.3
+def test_03_the_loop_exercise_learns_on_the_noisy_robot_with_the_reference_functions():
+    from crawlerlib.lessons.loop_check import reference_learn, reference_walk
 
-
-def test_03_a_large_alpha_with_noise_leaves_the_best_gait_more_often():
-    noisy = cl.CrawlerSim(noise=3.0)
-    planned = cl.value_iteration(noisy, gamma=0.9)[1]
-    runs = cl.batch_run(noisy, "q_learning", seeds=SEEDS[:100], steps=1000, alpha=[0.05, 0.9],
-                        gamma=0.9, epsilon=0.1, Q0=planned, track_gait=True)
-    best = cl.best_gait(noisy).reward_per_step
-    small, large = runs.select(alpha=0.05), runs.select(alpha=0.9)
-    at_best = [np.mean(r.gait_rewards >= best - 1e-9) for r in (small, large)]
-    assert at_best[0] > at_best[1] + 0.2
-    assert small.rewards.mean() > large.rewards.mean() + 0.2
-
-
-def test_03_after_tar_to_grass_continued_learning_finds_a_grass_gait():
-    tar = cl.CrawlerSim(noise=1.0)
-    planned = cl.value_iteration(tar, gamma=0.9)[1]
-    grass = cl.CrawlerSim(noise=1.0, surface="grass")
-    old = cycle_reward(grass, cl.best_gait(tar).cells)
-    assert old < cl.best_gait(grass).reward_per_step          # the old gait is no longer the best
-    runs = cl.batch_run(grass, "q_learning", seeds=SEEDS[:50], steps=3000, alpha=0.5, gamma=0.9,
-                        epsilon=0.1, Q0=planned)
-    assert runs.rewards[:, -1000:].mean() > runs.rewards[:, :500].mean() + 0.5   # it recovers
-    gaits = np.array([g.reward_per_step for g in runs.greedy_gaits(grass)])
-    assert np.mean(gaits > old + 1e-9) >= 0.7                 # with a better gait than the old one
-
-
-def test_03_the_scheduled_surface_change_drops_the_reward_at_once():
-    tar = cl.CrawlerSim()
-    planned = finite(cl.value_iteration(tar, gamma=0.9)[1])
-    for seed in (5, 6, 7):
-        env = cl.CrawlerSim(noise=1.0, surface_change_at=1000)
-        Q = cl.QTable(env)
-        Q.values[:] = planned
-        agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.1, seed=seed))
-        agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-        rewards = cl.Experiment(agent, env, steps=2000, seed=seed).run().rewards
-        assert rewards[:1000].mean() > rewards[1000:1300].mean() + 2
+    best = cl.best_gait(cl.recorded_robot()).reward_per_step
+    walked = []
+    for seed in range(20):
+        robot = cl.recorded_robot(noise=1.5, seed=seed)
+        Q = np.zeros((25, 4))
+        reference_learn(robot, Q, 2000, 0.5, 0.9, 0.2, np.random.default_rng(seed))
+        walked.append(np.mean(reference_walk(robot, Q, 200)))
+    assert np.mean(np.array(walked) > 0) >= 0.8 and max(walked) > 0.8 * best
 
 
 def test_03_a_saved_q_table_walks_the_same_gait(robot, tmp_path):
@@ -161,22 +134,50 @@ def test_04_decaying_epsilon_too_fast_brings_the_problem_back(robot):
     assert share_best(fast) < 0.15 < share_best(slow) < share_best(constant)
 
 
-def softmax_finds_best(robot, temperature, seeds):
-    best = cl.best_gait(robot).reward_per_step
-    found = 0
-    for seed in seeds:
-        Q = cl.QTable(robot)
-        agent = cl.Agent(cl.Softmax(Q, temperature=temperature, seed=seed))
-        agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-        cl.Experiment(agent, robot, steps=2000, seed=seed).run()
-        found += cl.greedy_cycle(Q, robot).reward_per_step >= best - 1e-9
-    return found / len(seeds)
-
-
 def test_04_softmax_temperature_is_in_units_of_q(robot):
-    seeds = SEEDS[:20]
-    assert softmax_finds_best(robot, 1.0, seeds) <= 0.1   # practically greedy: stuck
-    assert softmax_finds_best(robot, 50.0, seeds) >= 0.8
+    """Lesson 04 §5: with T = 1 Softmax is practically greedy (stuck like ε = 0), T = 50 explores."""
+    runs = cl.lessons.changing_floors([robot], steps_per_floor=2000, alpha=0.5, temperature=[1.0, 50.0],
+                                      seeds=150)
+    best = cl.best_gait(robot).reward_per_step
+    share = {}
+    for t in (1.0, 50.0):
+        gaits = cl.lessons.subset(runs, runs.temperature == t).final_gaits()
+        share[t] = np.mean([g.reward_per_step >= best - 1e-9 for g in gaits])
+    assert share[1.0] <= 0.1 and share[50.0] >= 0.8
+
+
+def test_04_vdbe_small_sigma_keeps_exploring_large_sigma_stops_early():
+    """Lesson 04 §6's explanation: on the noisy robot a small σ takes the noise for learning."""
+    noisy = cl.recorded_robot(noise=1.5)
+    runs = cl.lessons.changing_floors([noisy], steps_per_floor=2000, alpha=0.5, epsilon=1.0,
+                                      sigma=[0.1, 10.0], seeds=150)
+    at_state = runs.epsilons[np.arange(len(runs.states)), runs.states]   # ε where each robot is
+    small, large = (at_state[runs.sigma == s].mean() for s in (0.1, 10.0))
+    assert small > 0.3 and large < 0.05
+
+
+def test_04_a_vdbe_robot_explores_less_as_values_settle_and_more_again_on_the_slippery_floor():
+    """Lesson 04 §6's demonstration (the recorded robot, slippery from step 1500), other seeds."""
+    for seed in (21, 22, 23, 24, 25):
+        robot = cl.recorded_robot()
+        slippery = cl.lessons.slippery_floor(robot)
+        Q = cl.QTable(robot)
+        vdbe = cl.VDBE(Q, sigma=1.0, seed=seed)
+        agent = cl.Agent(vdbe)
+        agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
+        agent.add_observer(vdbe)
+        run = cl.Experiment(agent, robot, steps=2000, seed=seed)
+        seen = []
+
+        def watch(e, r, seen=seen, vdbe=vdbe, robot=robot, slippery=slippery):
+            seen.append(vdbe.epsilon_of(robot.state))
+            if len(seen) == 1500:
+                robot.rewards[...] = slippery.rewards
+
+        run.add_step_observer(watch)
+        run.run()
+        assert np.mean(seen[:500]) > np.mean(seen[1000:1500]) + 0.2
+        assert np.max(seen[1500:1700]) > np.max(seen[1300:1500]) + 0.2
 
 
 def demonstrated(robot, seed, demo: bool):
@@ -223,33 +224,49 @@ def test_05_a_simulation_policy_walks_backwards_on_the_robot_and_learning_there_
 # --- lesson 06 ---------------------------------------------------------------------------
 
 
-def test_06_q_learning_beats_sarsa_and_traces_earn_more(robot):
-    kw = dict(seeds=SEEDS, steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2, lam=0.8)
-    runs = {a: cl.batch_run(robot, a, **kw) for a in ("q_learning", "sarsa", "q_lambda", "sarsa_lambda")}
-    assert share_best(runs["q_learning"]) > share_best(runs["sarsa"]) + 0.15
-    assert runs["q_lambda"].rewards.mean() > runs["q_learning"].rewards.mean() + 0.3
-    assert runs["sarsa_lambda"].rewards.mean() > runs["sarsa"].rewards.mean() + 0.3
+@pytest.fixture(scope="module")
+def race_entries():
+    """Lesson 06's race on other seeds (200–259, tuning on 30–59)."""
+    from crawlerlib.lessons import race
+
+    world = cl.recorded_robot(noise=1.5)
+    entries = {}
+    for algorithm in ("q_learning", "sarsa", "q_lambda", "sarsa_lambda"):
+        tuned = race.tune(world, algorithm, seeds=range(30, 60), steps=1000, gamma=0.9, initial=60.0, lam=0.8)
+        entries[algorithm] = race.td_entry(world, algorithm, tuned, seeds=range(200, 260), steps=1000,
+                                           gamma=0.9, initial=60.0, lam=0.8)
+    entries["model-based"] = race.model_based_runs(world, seeds=60, steps=1000, optimistic=60.0, seed=7)
+    return world, entries
 
 
-def model_based_run(robot, seed, steps):
-    Q = cl.QTable(robot)
-    agent = cl.Agent(cl.Greedy(Q, seed=seed))
-    agent.add_observer(cl.ModelBasedLearner(Q, gamma=0.9, optimistic=100.0))
-    tracker = cl.GaitTracker(Q, robot)
-    run = cl.Experiment(agent, robot, steps=steps, seed=seed)
-    run.add_step_observer(tracker)
-    history = run.run()
-    return tracker.steps_to_best(), history.rewards
+def test_06_traces_earn_more_and_model_learning_needs_the_fewest_steps(race_entries):
+    """'What you have seen': traces speed up learning; a model needs the fewest steps."""
+    world, entries = race_entries
+    best = cl.best_gait(world).reward_per_step
+    earned = {k: e.rewards.mean() for k, e in entries.items()}
+    assert earned["q_lambda"] > earned["q_learning"] + 0.3 and earned["sarsa_lambda"] > earned["sarsa"] + 0.3
+
+    def median_hold(e):
+        held = [cl.steps_to_hold(row, best) for row in e.gait_rewards]
+        return np.median([h for h in held if h is not None])
+
+    assert all(median_hold(entries["model-based"]) < median_hold(e) for k, e in entries.items()
+               if k != "model-based")
+    assert earned["model-based"] == max(earned.values())
 
 
-def test_06_model_learning_finds_the_best_gait_in_every_run_within_400_steps_and_keeps_it(robot):
-    best = cl.best_gait(robot).reward_per_step
-    for seed in SEEDS[:12]:
-        to_best, _ = model_based_run(robot, seed, 400)
-        assert to_best is not None and to_best <= 250
-    for seed in SEEDS[:3]:  # the lesson pads runs after step 400 with the best gait's reward
-        to_best, rewards = model_based_run(robot, seed, 2000)
-        assert to_best <= 250 and np.allclose(rewards[400:].mean(), best, atol=0.05)
+def test_06_without_exploration_sarsa_and_q_learning_are_the_same_algorithm():
+    world = cl.recorded_robot(noise=1.5)
+    kw = dict(seeds=range(300, 320), steps=500, alpha=1.0, gamma=0.9, epsilon=0.0, initial=60.0)
+    q, sarsa = (cl.batch_run(world, a, **kw) for a in ("q_learning", "sarsa"))
+    assert np.array_equal(q.rewards, sarsa.rewards)
+
+
+def test_06_with_exploration_sarsa_earns_less_on_the_crawler():
+    world = cl.recorded_robot(noise=1.5)
+    kw = dict(seeds=range(400, 460), steps=1000, alpha=1.0, gamma=0.9, epsilon=0.1, initial=60.0)
+    q, sarsa = (cl.batch_run(world, a, **kw) for a in ("q_learning", "sarsa"))
+    assert q.rewards.mean() > sarsa.rewards.mean() + 0.3
 
 
 # --- lesson 07 ---------------------------------------------------------------------------
