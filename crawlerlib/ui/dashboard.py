@@ -80,6 +80,8 @@ TABS = ("Policy", "Algorithm", "Human trainer", "Environment", "Files")
 #: What to try when learning gets stuck, shown under the speed slider.
 STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimistic, Algorithm tab) "
               "and press Reset.")
+#: The same for the compact layout (less room).
+STUCK_HINT_SHORT = "Stuck in a poor gait? Raise ε, or initial Q 20 (Algorithm) and Reset."
 
 
 #: The dashboard's layouts: ``"full"`` (tabs and the live reward table beside the pictures) and
@@ -204,7 +206,8 @@ class LearningDashboard:
         self.font_scale = check_number("font_scale", font_scale, 0.5, 3.0)
         # the drawings' size (before the zoom): in the compact layout two of them side by side
         # fit a 1024 px wide screen even at font_scale 1.5
-        self._size = {"width": 300, "height": 150} if layout == "compact" else {"width": 380, "height": 170}
+        self._size = {"width": 275, "height": 140} if layout == "compact" else {"width": 380, "height": 170}
+        self._plot_height = 110 if layout == "compact" else 130
         self._close_previous(name)
         self.name = name
         self.lock = threading.RLock()
@@ -273,7 +276,7 @@ class LearningDashboard:
         scale = self.font_scale
         label_width = (50 if compact else 100) * scale
         slider = dict(continuous_update=True, style={"description_width": f"{label_width:.0f}px"},
-                      layout=widgets.Layout(width="235px" if compact else f"{250 + label_width:.0f}px"))
+                      layout=widgets.Layout(width="205px" if compact else f"{250 + label_width:.0f}px"))
         # Controls
         self.start_button = widgets.Button(description="Start", icon="play", button_style="success")
         self.pause_button = widgets.Button(description="Pause", icon="pause")
@@ -293,8 +296,9 @@ class LearningDashboard:
         line = f"{22 * scale:.0f}px"
         self.counter = widgets.HTML(layout=widgets.Layout(min_height=line))
         self.status = widgets.HTML(layout=widgets.Layout(min_height=line))
-        self.hint = widgets.HTML(f'<span style="color:#616161">{svg.escape(STUCK_HINT)}</span>',
-                                 layout=widgets.Layout(min_height=line))
+        hint = (f'<div style="line-height:1.35;color:#616161">'
+                f'{svg.escape(STUCK_HINT_SHORT if compact else STUCK_HINT)}</div>')
+        self.hint = widgets.HTML(hint, layout=widgets.Layout(min_height=line))
         # Policy
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
         self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
@@ -410,13 +414,25 @@ class LearningDashboard:
         if compact:
             # One short row of sliders; the robot beside the reward curve and the gait bars;
             # the tabs and the live reward table folded away underneath.
+            wrap = dict(flex_flow="row wrap")  # on a narrow page the second half goes below
             sliders = widgets.HBox([self.speed_slider, self.epsilon_slider, self.alpha_slider,
-                                    self.gamma_slider])
+                                    self.gamma_slider], layout=widgets.Layout(**wrap))
+            column = f"{self._size['width'] * scale + 4:.0f}px"  # the drawings' width: texts wrap in it
+            self.key_area.widget.layout = widgets.Layout(width=column)
             pictures = widgets.HBox([self.key_area.widget,
-                                     widgets.VBox([self.reward_plot, self.gait_view, self.hint])])
-            self.more = widgets.Accordion(children=[tabs, self.editor.widget], selected_index=None)
-            self.more.set_title(0, "settings: policy, algorithm, human trainer, environment, files")
-            self.more.set_title(1, "the reward table the robot has observed")
+                                     widgets.VBox([self.reward_plot, self.gait_view, self.hint],
+                                                  layout=widgets.Layout(width=column))],
+                                    layout=widgets.Layout(**wrap))
+            controls.layout = widgets.Layout(**wrap)
+            for button in controls.children:
+                wide = 130 if button is self.learning_toggle else 96
+                button.layout = widgets.Layout(width=f"{wide * scale:.0f}px")
+            for widget in (self.epsilon_slider, self.alpha_slider, self.gamma_slider):
+                widget.style.description_width = f"{16 * scale:.0f}px"  # one letter: more track
+            self.speed_slider.style.description_width = f"{52 * scale:.0f}px"
+            self.more = widgets.Accordion(children=[widgets.VBox([tabs, self.editor.widget])],
+                                          selected_index=None)
+            self.more.set_title(0, "more settings, and the reward table")
             self.more.add_class("cl-more")
             parts = [controls, sliders, self.counter, self.status, pictures, self.more]
         else:
@@ -518,7 +534,7 @@ class LearningDashboard:
         self.serial_row.layout.display = None if serial else "none"
         self.connect_button.layout.display = None if serial else "none"
         self.disconnect_button.disabled = not self.environments.connected
-        self.surface_buttons.disabled = self.environments.surface_body() is None
+        self.surface_buttons.disabled = not self.environments.can_switch_surface()
 
     def _repr_mimebundle_(self, **kwargs):
         bundle = self.widget._repr_mimebundle_(**kwargs)
@@ -1040,7 +1056,7 @@ class LearningDashboard:
             self.robot_view.value = svg.robot(poses, duration=duration, zoom=self.font_scale,
                                               note=_move_note(transition, fresh, tick), **self._size)
         self.reward_plot.value = svg.reward_plot(rewards, steps=steps, zoom=self.font_scale,
-                                                 width=self._size["width"])
+                                                 width=self._size["width"], height=self._plot_height)
         self._draw_gaits(learned, best, measured)
         self.editor.picture.value = editor_frame
         self.counter.value = counter
@@ -1112,8 +1128,7 @@ def _move_note(transition, fresh: bool, tick: float) -> str:
     if transition.info.get("invalid_action"):
         return f"last move {name}: not possible from there"
     reward = float(transition.reward)
-    return (f"last move {name}: {svg.number(reward)} encoder ticks "
-            f"= {reward * tick:+.1f} cm (1 tick = {tick:g} cm)")
+    return f"last move {name}: {svg.number(reward)} ticks = {reward * tick:+.2f} cm"
 
 
 def _measured(gait, env) -> bool:

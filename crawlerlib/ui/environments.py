@@ -95,6 +95,7 @@ class Environments:
         self.env = simulation
         self.virtual = None  # the VirtualRobot while one runs
         self.fitted = None  # a CrawlerSim fitted to a robot (cl.fit_crawler), once there is one
+        self._tar_body = None  # the virtual robot's recorded table while it is on grass
         self.surface = getattr(simulation, "surface", "tar")
         if self.surface not in GROUNDS:
             self.surface = "tar"
@@ -104,30 +105,47 @@ class Environments:
         """Whether ``env``'s ground can be switched between tar and grass."""
         return callable(getattr(env, "set_surface", None))
 
-    def surface_body(self):
-        """The body whose ground the Surface control changes now (``None``: a real robot, or
-        an environment without a surface, such as a grid world or the recorded table)."""
+    def can_switch_surface(self) -> bool:
+        """Whether the Surface control acts on the environment in use: the simulation (if it
+        has a ground), or the virtual robot (a simulated body changes its ground; the recorded
+        table is swapped for the simulator's table on grass, as the virtual robot's own
+        ``surface_change_at`` does). Not a real robot, nor the fitted simulation."""
         if self.kind == SIMULATION:
-            body = self.simulation
-        elif self.kind == VIRTUAL and self.virtual is not None:
-            body = self.virtual.world
-        else:
-            return None
-        return body if self.has_surface(body) else None
+            return self.has_surface(self.simulation)
+        if self.kind == VIRTUAL and self.virtual is not None:
+            return self.has_surface(self.virtual.world) or _grass_maker() is not None
+        return False
 
     def set_surface(self, surface: str) -> None:
         """Put the simulated or the virtual robot on ``"tar"`` or ``"grass"`` (the paper's change
         of ground: the best gait changes, and learning goes on to find the new one)."""
         if surface not in GROUNDS:
             raise ValueError(f"surface must be one of {', '.join(GROUNDS)}, got {surface!r}")
-        body = self.surface_body()
-        if body is None:
+        if not self.can_switch_surface():
             reasons = {SERIAL: ": move the real robot to another ground instead",
                        FITTED: ": it is on the ground fitted to the robot"}
             raise ValueError(f"the {self.kind.lower()} has no surface to switch"
                              + reasons.get(self.kind, ""))
-        body.set_surface(surface)
+        if self.kind == SIMULATION:
+            self.simulation.set_surface(surface)
+        else:
+            self._virtual_surface(surface)
         self.surface = surface
+
+    def _virtual_surface(self, surface: str) -> None:
+        """The virtual robot's ground: its body's own, or the recorded table swapped for grass."""
+        world = self.virtual.world
+        if self.has_surface(world):
+            world.set_surface(surface)
+            return
+        firmware = self.virtual.firmware
+        if surface == "grass" and self._tar_body is None:
+            self._tar_body = world
+            firmware.world = _grass_maker()(world)
+        elif surface == "tar" and self._tar_body is not None:
+            tar, self._tar_body = self._tar_body, None
+            tar.state = world.state  # the joints stay where they are
+            firmware.world = tar
 
     @property
     def place(self) -> str:
@@ -149,8 +167,9 @@ class Environments:
             self.disconnect()
             self.virtual, self.env = start_virtual_robot(**self.virtual_options)
             self.kind = VIRTUAL
-            if self.has_surface(self.virtual.world):
-                self.virtual.world.set_surface(self.surface)
+            self._tar_body = None
+            if self.surface != "tar" or self.has_surface(self.virtual.world):
+                self._virtual_surface(self.surface)  # one Surface setting for every body
         elif kind == FITTED:
             if self.fitted is None:
                 raise ValueError("there is no fitted simulation yet: measure on a robot, then press "
@@ -200,6 +219,15 @@ class Environments:
 
     def __repr__(self) -> str:
         return f"Environments({self.kind}: {self.env!r})"
+
+
+def _grass_maker():
+    """The virtual robot's way to put a reward table on grass (``None`` in older versions)."""
+    try:
+        from crawlerlib.robot.core import on_grass
+    except ImportError:
+        return None
+    return on_grass
 
 
 class PoseDrawer:

@@ -36,8 +36,8 @@ KEYS = {
 #: The same by physical key (``event.code``), so W A S D work on any keyboard layout.
 CODES = {"KeyW": Action.UP, "KeyS": Action.DOWN, "KeyA": Action.LEFT, "KeyD": Action.RIGHT,
          "KeyG": "greedy"}
-HAS_KEYS = "⌨ keys on: ← ↑ → ↓ or W A S D move the robot, G a greedy move"
-NO_KEYS = "point the mouse at the robot to steer it with ← ↑ → ↓ or W A S D"
+HAS_KEYS = "⌨ keys on: ← ↑ → ↓ / W A S D, G greedy"
+NO_KEYS = "point here to steer: ← ↑ → ↓ / W A S D"
 
 
 def key_action(event: dict):
@@ -94,8 +94,10 @@ class KeyArea:
 
     def _label_text(self) -> str:
         if self.active:
-            return f'<span style="color:#1565c0"><b>{svg.escape(HAS_KEYS)}</b></span>'
-        return f'<span style="color:#616161">{svg.escape(NO_KEYS)}</span>'
+            text = f'<span style="color:#1565c0"><b>{svg.escape(HAS_KEYS)}</b></span>'
+        else:
+            text = f'<span style="color:#616161">{svg.escape(NO_KEYS)}</span>'
+        return f'<div style="line-height:1.35">{text}</div>'  # wraps without a widget's tall lines
 
     def handle(self, event: dict) -> None:
         """Handle one ipyevents event dictionary (keydown, mouseenter, mouseleave)."""
@@ -142,7 +144,12 @@ class CellClicks:
         if x is None or y is None:
             return None
         rows, cols, cell = self.geometry()
-        label = svg.cell_at(float(x), float(y), rows, cols, cell=cell, zoom=self.zoom)
+        zoom = self.zoom
+        shown = event.get("boundingRectWidth")
+        drawn = svg.grid_width(rows, cols, cell=cell) * zoom
+        if shown and 0 < float(shown) < drawn:  # the page shows the drawing smaller (max-width)
+            zoom *= float(shown) / drawn
+        label = svg.cell_at(float(x), float(y), rows, cols, cell=cell, zoom=zoom)
         if label is not None:
             self.on_cell(label)
         return label

@@ -45,7 +45,8 @@ def document(width: float, height: float, body: str | Sequence[str], title: str 
     """
     shapes = body if isinstance(body, str) else "".join(body)
     heading = f"<title>{escape(title)}</title>" if title else ""
-    style = FONT + (";display:block" if block else "")
+    # max-width: a drawing wider than its place is shown smaller, never cut off
+    style = FONT + ";max-width:100%;height:auto" + (";display:block" if block else "")
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width * zoom:.0f}" '
             f'height="{height * zoom:.0f}" viewBox="0 0 {width:.0f} {height:.0f}" '
             f'style="{style}">{heading}{shapes}</svg>')
@@ -181,6 +182,11 @@ class _Grid:
         inset = max(2.5, c * 0.07) if inset is None else inset
         mid = y + c / 2 + f * 0.35
         return ((x + c / 2, y + f + 1), (x + c / 2, y + c - 3), (x + inset, mid), (x + c - inset, mid))
+
+
+def grid_width(rows: int, cols: int, *, cell: float | None = None) -> float:
+    """The width in pixels of a grid drawing of that size (before its ``zoom``)."""
+    return _Grid(rows, cols, cell).width
 
 
 def cell_at(x: float, y: float, rows: int, cols: int, *, cell: float | None = None,

@@ -10,7 +10,7 @@ import pytest
 import crawlerlib as cl
 from crawlerlib.learning.model_based import ModelBasedLearner
 from crawlerlib.robot.virtual import VirtualRobot
-from crawlerlib.ui.dashboard import TABS, LearningDashboard
+from crawlerlib.ui.dashboard import TABS, LearningDashboard, lab_defaults
 from crawlerlib.worlds.crawler import CrawlerSim
 
 pytestmark = pytest.mark.timeout(60)
@@ -128,7 +128,7 @@ def test_learning_off_acts_without_learning_and_evaluate_greedily(dashboards):
 
 def test_human_trainer_buttons_move_the_robot_and_the_learner_watches(dashboards):
     world = cl.recorded_robot()
-    d = dashboards(world, seed=4, alpha=0.5)
+    d = dashboards(world, seed=4, alpha=0.5, gamma=0.9, initial=0)
     d.run(1)  # one step to start an episode (from A0)
     d.reset()
     picture = d.robot_view.value
@@ -167,7 +167,7 @@ def test_human_trainer_in_the_background_waits_for_moves(dashboards):
 
 def test_record_and_replay_a_demonstration(dashboards):
     world = cl.recorded_robot()
-    d = dashboards(world, seed=7, alpha=1.0, gamma=0.5)
+    d = dashboards(world, seed=7, alpha=1.0, gamma=0.5, initial=0)
     d.learning_toggle.value = False  # watch only: the demonstration teaches later
     d.record_toggle.value = True
     for key in ("s", "ArrowDown", "S", "d", "s", "a", "ArrowUp"):  # A0↓A1↓A2↓A3→B3↓B4←A4↑A3
@@ -245,7 +245,9 @@ def test_simulation_to_virtual_robot_keeps_the_q_table(dashboards):
     virtual = d.environments.virtual
     d.disconnect_button.click()
     assert d.environments.kind == "Simulation" and d.environment_buttons.value == "Simulation"
-    assert virtual._thread is None  # the virtual robot was stopped
+    assert d.environments.virtual is None
+    with pytest.raises(cl.RobotError):  # the virtual robot was stopped: nobody answers on its port
+        cl.CrawlerRobot(virtual.url, timeout=0.3, startup_timeout=0.3)
 
 
 def test_serial_robot_errors_show_and_nothing_changes(dashboards, tmp_path):
@@ -374,12 +376,13 @@ def test_an_impossible_move_is_skipped_not_learned(dashboards):
     d.push("LEFT")
     d.push("DOWN")
     assert d.experiment.total_steps == 1 and d.env.label(d.env.state) == "A1"
-    assert np.all(d.Q.values[~d.Q.valid] == 0)
+    assert np.all(d.Q.values[~d.Q.valid] == d.Q.initial)
 
 
 def test_the_dashboard_learns_exactly_like_the_plain_library(dashboards):
     """Watching changes nothing: the same seeds give the same Q-table as Algorithm 2 in code."""
-    d = dashboards(CrawlerSim(noise=1.0, seed=0), seed=0, alpha=0.5, gamma=0.9, epsilon=0.2, steps=300)
+    d = dashboards(CrawlerSim(noise=1.0, seed=0), seed=0, alpha=0.5, gamma=0.9, epsilon=0.2, steps=300,
+                   initial=0)
     d.run(700)
     env = CrawlerSim(noise=1.0, seed=0)
     Q = cl.QTable(env)
@@ -437,7 +440,7 @@ def test_the_initial_value_field_shows_the_given_q_tables(dashboards):
     d.run(20)
     d.reset()
     assert np.all(d.Q.values == 7.0)
-    assert dashboards(world).initial_field.value == 0.0
+    assert dashboards(world).initial_field.value == (lab_defaults()["initial"] or 0.0)
 
 
 def test_the_stuck_hint_is_shown_under_the_speed_slider(dashboards):
@@ -451,18 +454,19 @@ def all_widgets(widget) -> list:
 
 
 @pytest.mark.slow
-def test_the_defaults_give_a_good_first_run_on_the_simulator(dashboards):
-    """Press Start with the defaults (the lab's settings, cl.LAB_SETTINGS): the greedy gait walks
-    forward within 300 steps (the paper's 30 s) in at least 9 of 10 seeds."""
+def test_the_defaults_give_a_good_first_run_on_the_paper_robot(dashboards):
+    """Press Start with the defaults (the lab's settings, cl.LAB_SETTINGS) on the paper's robot
+    with its sensor noise: the greedy gait walks forward on the noise-free table within 300
+    steps (the paper's 30 s) in most seeds (tests/learning has the lab's own figure)."""
     pytest.importorskip("crawlerlib.learning.settings", reason="the defaults are cl.LAB_SETTINGS")
     forward = 0
     seeds = range(40)
+    table = cl.recorded_robot()
     for seed in seeds:
-        d = dashboards(CrawlerSim(noise=1.0, seed=seed), seed=seed, name="first-run")
-        world = d.environments.model_world()
+        d = dashboards(cl.recorded_robot(noise=1.5, seed=seed), seed=seed, name="first-run")
         d.run(300)
-        forward += cl.greedy_cycle(d.Q, world, start=d.env.state).reward_per_step > 0
-    assert forward / len(seeds) >= 0.9, forward
+        forward += cl.greedy_cycle(d.Q, table, start=d.env.state).reward_per_step > 0
+    assert forward / len(seeds) >= 0.85, forward
     assert LearningDashboard.__init__.__kwdefaults__["speed"] == 20
 
 
@@ -509,7 +513,7 @@ def test_keys_over_the_robot_steer_the_human_trainer_and_say_when_they_are_on(da
     assert area.events is not None and area.events.source is area.widget
     assert set(area.events.watched_events) == {"keydown", "mouseenter", "mouseleave"}
     assert area.events.prevent_default_action  # no page scroll, no JupyterLab shortcut
-    assert "point the mouse at the robot" in area.label.value
+    assert "point here to steer" in area.label.value
     area.handle({"type": "mouseenter"})
     assert "keys on" in area.label.value
     for key in ("ArrowDown", "s", "S"):  # A0 → A1 → A2 → A3
@@ -521,4 +525,4 @@ def test_keys_over_the_robot_steer_the_human_trainer_and_say_when_they_are_on(da
     press(d, "x")
     assert d.env.label(d.env.state) == "B3" and d.experiment.total_steps == 4
     area.handle({"type": "mouseleave"})
-    assert "point the mouse at the robot" in area.label.value
+    assert "point here to steer" in area.label.value

@@ -50,7 +50,8 @@ def test_compact_puts_the_pictures_beside_one_short_row_of_sliders(dashboards):
     assert list(sliders[0].children) == [d.speed_slider, d.epsilon_slider, d.alpha_slider, d.gamma_slider]
     pictures = next(w for w in rows if d.key_area.widget in w.children)
     assert d.reward_plot in pictures.children[1].children and d.gait_view in pictures.children[1].children
-    assert d.more in top and d.tabs in d.more.children and d.editor.widget in d.more.children
+    folded = d.more.children[0].children
+    assert d.more in top and d.tabs in folded and d.editor.widget in folded
     assert d.more.selected_index is None  # folded away
     every = list(descendants(d.widget))
     for widget in (d.epsilon_slider, d.alpha_slider, d.gamma_slider):  # each shown once
@@ -63,13 +64,17 @@ def test_compact_fits_a_1024_by_768_screen(dashboards, scale):
     d = dashboards(layout="compact", font_scale=scale)
     d.run(10)
     robot, plot, gaits = size(d.robot_view.value), size(d.reward_plot.value), size(d.gait_view.value)
-    assert robot[0] + plot[0] <= 1000 - 60  # two columns, with room for margins
+    assert robot[0] + plot[0] <= 840 - 10  # two columns: JupyterLab at 1024 px, side bar closed
     line = 22 * scale
     widget_rows = 2 * 32 * scale + 2 * line  # buttons and sliders; counter and status
     pictures = max(robot[1] + line, plot[1] + gaits[1] + line)  # the key line, the hint
-    folded = 2 * 36 * scale  # the two folded headers
+    folded = 36 * scale  # the folded header
     assert widget_rows + pictures + folded <= 768 - 120  # the browser's and the page's own bars
-    assert 4 * 235 <= 1000  # the row of sliders
+    row = sum(float(w.layout.width.rstrip("px")) for w in (d.speed_slider, d.epsilon_slider,
+                                                            d.alpha_slider, d.gamma_slider))
+    buttons = sum(float(b.layout.width.rstrip("px")) for b in (d.start_button, d.pause_button, d.step_button,
+                                                                d.reset_button, d.learning_toggle))
+    assert row <= 840 and buttons <= 840  # JupyterLab's notebook at 1024 px, side bar closed
 
 
 def test_full_layout_is_unchanged_by_default(dashboards):

@@ -96,7 +96,9 @@ def test_the_note_says_what_a_reward_is_in_centimetres(dashboards):
     d = dashboards(cl.recorded_robot(), seed=0)
     for move in (A.DOWN, A.DOWN, A.DOWN, A.RIGHT):  # A3 → B3: +17 ticks
         d.push(move)
-    assert "last move RIGHT: 17 encoder ticks = +1.7 cm (1 tick = 0.1 cm)" in d.robot_view.value
+    tick = d._poses.tick_length(d.env)  # the stand-in crawler's encoder tick
+    assert 0 < tick < 1
+    assert f"last move RIGHT: 17 ticks = {17 * tick:+.2f} cm" in d.robot_view.value
 
 
 def test_the_status_line_says_what_is_happening(dashboards):
@@ -206,12 +208,27 @@ def test_the_surface_control_puts_the_simulator_and_the_virtual_robot_on_grass(d
     d.surface_buttons.value = "grass"
     assert sim.surface == "grass" and "grass" in d.status.value
     assert not np.array_equal(sim.to_gridworld().rewards, tar_table)  # the best gait's world changed
-    d.use_environment("Virtual robot")
-    assert d.environments.virtual.world.surface == "grass"  # the robot starts where the sim was
+    d.use_environment("Virtual robot")  # the recorded robot's table
+    recorded = d.environments.virtual.world
+    if not hasattr(recorded, "set_surface"):  # a reward table is swapped for the table on grass
+        assert not np.array_equal(recorded.rewards, cl.recorded_robot().rewards)
+    assert not d.surface_buttons.disabled
     d.surface_buttons.value = "tar"
-    assert d.environments.virtual.world.surface == "tar" and sim.surface == "grass"
+    on_tar = d.environments.virtual.world
+    assert getattr(on_tar, "surface", "tar") == "tar" and sim.surface == "grass"
+    if not hasattr(on_tar, "set_surface"):
+        assert np.array_equal(on_tar.rewards, cl.recorded_robot().rewards)
+    d.run(5)  # the robot walks on
     d.use_environment("Simulation")  # one Surface setting: the simulation follows it
     assert d.surface_buttons.value == "tar" and sim.surface == "tar"
+
+
+def test_a_simulated_virtual_body_changes_its_own_ground(dashboards):
+    body = CrawlerSim(noise=0.0, seed=1)
+    d = dashboards(CrawlerSim(noise=0.0, seed=0), seed=7, virtual_options={**FAST_ROBOT, "world": body})
+    d.use_environment("Virtual robot")
+    d.set_surface("grass")
+    assert body.surface == "grass" and d.environments.virtual.world is body
 
 
 def test_a_world_without_a_surface_greys_the_control_out(dashboards):

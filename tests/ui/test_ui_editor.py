@@ -333,3 +333,14 @@ def test_clicks_on_a_zoomed_drawing_pick_the_right_cell():
     assert editor.clicks.handle({"type": "click", "relativeX": x * 1.5, "relativeY": y * 1.5}) == "B3"
     with pytest.raises(ValueError, match="zoom"):
         RewardEditor(cl.recorded_robot(), zoom=0)
+
+
+def test_clicks_on_a_drawing_shown_smaller_than_drawn_pick_the_right_cell():
+    editor = RewardEditor(cl.recorded_robot())
+    width, _ = svg_size(editor.picture.value)
+    x, y = grid_centre(editor.picture.value, 3, 1)
+    shown = 0.6 * width  # the page had less room: max-width shrank the drawing
+    event = {"type": "click", "relativeX": x * 0.6, "relativeY": y * 0.6, "boundingRectWidth": shown}
+    assert editor.clicks.handle(event) == "B3"
+    wide = {"type": "click", "relativeX": x, "relativeY": y, "boundingRectWidth": 2 * width}
+    assert editor.clicks.handle(wide) == "B3"  # a wider place does not stretch the drawing
