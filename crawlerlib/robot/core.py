@@ -89,18 +89,35 @@ class Firmware:
 
     Args:
         world: the body: a grid environment with ``rows``, ``cols``, ``valid``,
-            ``state``, ``reset`` and ``step`` (CrawlerSim, GridWorld, ...).
+            ``state``, ``reset`` and ``step`` (CrawlerSim, GridWorld, ...). Its
+            rewards (noise included) are the encoder's ticks, rounded to whole
+            ticks and clipped to a signed byte as a firmware sends them.
         start: the joints' position at power-on (default: the world's start cell).
         seed: seed for the world's noise.
+        invert_encoder: the paper's DIP switch: the encoder's ticks are negated
+            (the robot learns to walk backward).
+        surface_change_at: after this many walks the ground changes to grass
+            (``None``: never), as in the paper's lab (tar → grass) during a run.
     """
 
-    def __init__(self, world, *, start: object = None, seed: int | None = None) -> None:
+    def __init__(self, world, *, start: object = None, seed: int | None = None,
+                 invert_encoder: bool = False, surface_change_at: int | None = None) -> None:
         self.world = world
         if world.rows > 255 or world.cols > 255:
             raise ValueError(f"a robot's grid must fit the protocol's bytes (at most 255 × 255), "
                              f"got {world.rows} × {world.cols}")
+        if surface_change_at is not None:
+            surface_change_at = check_int("surface_change_at", surface_change_at, 0)
         world.reset(seed=seed, options=None if start is None else {"start": start})
+        self.invert_encoder = bool(invert_encoder)
+        self.surface_change_at = surface_change_at
+        self.walks = 0
         self.servos: tuple[int, ...] | None = None
+        self._changes()
+
+    def _changes(self) -> None:
+        if self.surface_change_at is not None and self.walks == self.surface_change_at:
+            self.world = on_grass(self.world)
 
     @property
     def cell(self) -> tuple[int, int]:
@@ -131,7 +148,10 @@ class Firmware:
             action = command.action
             possible = action < 4 and bool(self.world.valid[self.world.state, action])
             if possible:
-                reward = protocol.clamp_reward(self.world.step(action)[1])
+                ticks = self.world.step(action)[1]
+                reward = protocol.clamp_reward(-ticks if self.invert_encoder else ticks)
+                self.walks += 1
+                self._changes()
         elif command.type == protocol.SET_SERVO_POSITION:
             self.servos = command.servos
         row, col = self.cell
@@ -141,6 +161,29 @@ class Firmware:
         if not possible:
             return protocol.nak_frame(command.seq, protocol.NAK_IMPOSSIBLE_MOVE), entry
         return protocol.v2_reply_frame(command.seq, command.type, col, row, reward), entry
+
+
+def grass_rewards(rows: int, cols: int):
+    """The default simulator's expected table on grass: what a recorded robot turns into."""
+    from crawlerlib.worlds.crawler import CrawlerSim
+
+    return CrawlerSim(rows, cols, surface="grass").to_gridworld().rewards
+
+
+def on_grass(world):
+    """The same body on grass: a world with a ground (``set_surface``) changes it; a plain
+    reward table becomes the default simulator's table on grass, with the same reward
+    noise and random generator, the joints where they were."""
+    if callable(getattr(world, "set_surface", None)):
+        world.set_surface("grass")
+        return world
+    from crawlerlib.worlds.gridworld import GridWorld
+
+    grass = GridWorld(world.rows, world.cols, grass_rewards(world.rows, world.cols),
+                      max_steps=None, reward_noise=getattr(world, "reward_noise", 0.0))
+    grass.np_random = world.np_random
+    grass.state = world.state
+    return grass
 
 
 class RobotLog(list):

@@ -126,11 +126,25 @@ def test_a_policy_learned_in_simulation_runs_on_the_robot_by_changing_one_line(r
     assert np.array_equal(Q.values, before)  # learning was switched off
 
 
-def test_the_default_virtual_robot_is_the_simulator():
-    crawler = pytest.importorskip("crawlerlib.worlds.crawler")
-    with VirtualRobot(move_time=0, transport="tcp", surface="grass", seed=0) as virtual:
-        assert isinstance(virtual.world, crawler.CrawlerSim)
-        sim = crawler.CrawlerSim(surface="grass")
+def test_the_default_virtual_robot_behaves_like_the_hardware():
+    """The recorded robot, σ 1.5 ticks of encoder noise, 0.1 s per move (issue 10)."""
+    virtual = VirtualRobot(transport="crawler", seed=0)
+    assert virtual.move_time == 0.1
+    assert isinstance(virtual.world, cl.GridWorld) and virtual.world.reward_noise == 1.5
+    assert np.array_equal(virtual.world.rewards, cl.recorded_robot().rewards)
+    assert virtual.world.surface == "tar"
+    virtual.world.set_surface("grass")  # the dashboard's Surface control
+    assert not np.array_equal(virtual.world.rewards, cl.recorded_robot().rewards)
+    virtual.world.set_surface("tar")
+    assert np.array_equal(virtual.world.rewards, cl.recorded_robot().rewards)
+
+
+def test_a_saved_simulator_is_served_with_sim(tmp_path):
+    """--sim FILE: a teacher's own robot (noise 0 and move time 0: its exact table, fast)."""
+    sim = cl.CrawlerSim(surface="grass")
+    path = sim.save(tmp_path / "sim.json")
+    with VirtualRobot(transport="crawler", sim=path, noise=0, move_time=0) as virtual:
+        assert isinstance(virtual.world, cl.CrawlerSim)
         with CrawlerRobot(virtual.url, timeout=TIMEOUT) as env:
             state, _ = env.reset()
             assert env.label(state) == "A0"
@@ -138,3 +152,5 @@ def test_the_default_virtual_robot_is_the_simulator():
                 s = env.state
                 _, reward, *_ = env.step(action)
                 assert reward == round(sim.expected_rewards[s, action])
+    with pytest.raises(ValueError, match="either a world or sim"):
+        VirtualRobot(cl.recorded_robot(), sim=path)

@@ -124,8 +124,9 @@ def test_bad_settings_and_fault_options_are_explained():
 
 
 def _start_command_line(*args):
+    # noise 0 and move time 0: the exact recorded rewards, at once
     process = subprocess.Popen([sys.executable, "-m", "crawlerlib.robot.virtual",
-                                "--move-time", "0", *args],
+                                "--move-time", "0", "--noise", "0", *args],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = process.stdout.readline()
     assert line.startswith("Virtual crawler robot on "), process.stderr.read()
@@ -148,18 +149,17 @@ def test_the_command_line_serves_until_ctrl_c(args):
     assert "stopped" in out
 
 
-@pytest.mark.parametrize("extra, named", [(["--noise", "3"], "--noise"),
-                                          (["--surface", "grass"], "--surface"),
-                                          (["--invert-encoder", "--noise", "1"],
-                                           "--noise, --invert-encoder")])
-def test_the_command_line_refuses_options_the_recorded_world_would_drop(extra, named, capsys):
+def test_the_command_line_names_a_bad_choice(tmp_path, capsys):
     from crawlerlib.robot.virtual import main
 
-    with pytest.raises(SystemExit) as exit_:
-        main(["--recorded", "--tcp", "0", *extra])
-    assert exit_.value.code == 2
-    err = capsys.readouterr().err
-    assert f"leave out {named}" in err and "--recorded" in err
+    (tmp_path / "sim.json").write_text("{}")
+    for args, says in [(["--recorded", "--sim", "x.json"], "--recorded and --sim"),
+                       (["--noise", "-1"], "noise must be between 0 and 100, got -1"),
+                       (["--sim", str(tmp_path / "sim.json")], "sim.json")]:
+        with pytest.raises(SystemExit) as exit_:
+            main(["--tcp", "0", *args])
+        assert exit_.value.code == 2
+        assert says in capsys.readouterr().err
 
 
 def _read_notice(sock) -> bytes:
