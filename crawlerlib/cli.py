@@ -127,10 +127,15 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except ValueError as error:  # a parameter out of range: say which, like argparse does
         parser.error(str(error))
-    except KeyboardInterrupt:  # Ctrl+C before a run began (a run handles its own)
-        print("interrupted before learning began: nothing to save", file=sys.stderr)
+    except KeyboardInterrupt:  # Ctrl+C outside a run (a run handles its own)
+        print(_INTERRUPTED.get(args.command, "interrupted"), file=sys.stderr)
         return 130
     return 2  # pragma: no cover - parser.error exits
+
+
+_INTERRUPTED = {"learn": "interrupted before learning began: nothing to save",
+                "fit": "interrupted: nothing was fitted or saved",
+                "grade": "interrupted: no grades were written"}
 
 
 def _check_learn_args(parser: argparse.ArgumentParser, args) -> None:

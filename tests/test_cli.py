@@ -160,6 +160,12 @@ def test_ctrl_c_before_the_run_begins_is_quiet(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert "interrupted before learning began: nothing to save" in err
 
+    from crawlerlib.lessons import grading
+
+    monkeypatch.setattr(grading, "grade_folder", interrupted)
+    assert main(["grade", "."]) == 130
+    assert "interrupted: no grades were written" in capsys.readouterr().err
+
 
 # --- nonsense settings, memory ------------------------------------------------------------
 
