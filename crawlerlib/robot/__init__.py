@@ -1,1 +1,3 @@
-"""The robot: the serial protocol (pure bytes), the driver, the robot environment, a virtual robot."""
+"""The robot: the serial protocol (pure bytes, v1 and v2), the driver, the robot environment,
+and a virtual robot (its firmware logic in ``core``, served on a pty, a TCP port or in-process
+through the ``crawler://`` URL handler)."""

@@ -2,23 +2,31 @@
 
 :class:`RobotLink` is the transport under :class:`~crawlerlib.robot.environment.CrawlerRobot`.
 It opens the port once (``serial_for_url``: a device, ``socket://``,
-``rfc2217://`` or ``loop://``) and then, for every command:
+``rfc2217://``, ``loop://`` or the in-process ``crawler://``), optionally
+negotiates protocol v2 (``protocol=2`` or ``"auto"``: sequence numbers and a
+CRC-8, see docs/protocol.md), and then, for every command:
 
-1. throws away stale bytes still waiting on the line (a late reply, noise);
+1. throws away stale bytes still waiting on the line (a late reply, noise),
+   for at most one poll;
 2. writes the frame and reads the reply until a deadline (``timeout``);
-3. checks it (:func:`~crawlerlib.robot.protocol.parse_reply`); after garbage it
-   resynchronises on the next valid frame (:func:`~crawlerlib.robot.protocol.find_reply`).
+3. checks it: in v1 length and ranges (:func:`~crawlerlib.robot.protocol.find_reply`
+   resynchronises after garbage), in v2 the seq and the CRC
+   (:func:`~crawlerlib.robot.protocol.find_v2_reply`).
 
-It never invents data. A reply found among garbage, or one that puts the robot
-somewhere unexpected, is confirmed by asking the robot for its state; a
-disagreement is a :class:`ProtocolError`, not a wrong state. Only the state
-query is retried, because asking twice does no harm; a walk is never
-repeated, since the robot may already have moved. After any fault the link
-waits for the line to fall quiet before the next command, so a late reply is
+It never returns a state the robot is not in, or a reward it did not send.
+A walk reply that comes alone on the line for the expected cell (or the cell
+the robot stood on) is taken as sent; any other is confirmed by asking the
+robot for its state, and one that cannot be trusted (found among garbage for a
+cell the move cannot reach, or rejected in v2) raises :class:`ProtocolError`.
+Only the state query is retried, because asking twice does no harm; a walk is
+never repeated, since the robot may already have moved. After a fault the
+next state query first waits for the line to fall quiet, so a late reply is
 never mistaken for the answer to a new question.
 
-The link keeps a log of the bytes it sent and received (``log``) and counters
-(``stats``), which the tests and a curious student can inspect.
+Every read loop has a deadline: under any input a step returns or raises
+within ``timeout + STEP_MARGIN``. The link keeps a log of the bytes it sent and
+received (``log``) and counters (``stats``), which the tests and a curious
+student can inspect.
 """
 
 from __future__ import annotations
