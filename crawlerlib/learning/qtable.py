@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 from itertools import compress
 from numbers import Integral
@@ -61,16 +62,24 @@ class QTable:
     # --- values ---------------------------------------------------------------------------
 
     def __getitem__(self, key):
+        if type(key) is tuple and len(key) == 2:  # Q[s, a], at every step: checked inline
+            s, a = key
+            if type(s) is int and type(a) is int and 0 <= s < self.n_states and 0 <= a < N_ACTIONS:
+                return self.values[key]
         return self.values[self._checked_key(key)]
 
     def __setitem__(self, key, value) -> None:
         """Write values; a NaN, an infinity or a value that is not a number is refused
         (a single NaN would spread through every update that reads it)."""
-        key = self._checked_key(key)
-        if type(value) is float or type(value) is int:  # the learners' case: no numpy call
-            if value - value != 0:  # NaN or ±inf
+        if type(key) is not tuple or len(key) != 2 or type(key[0]) is not int \
+                or type(key[1]) is not int or not 0 <= key[0] < self.n_states \
+                or not 0 <= key[1] < N_ACTIONS:
+            key = self._checked_key(key)
+        kind = type(value)
+        if kind is float or kind is np.float64:  # the learners' case: no numpy call
+            if not math.isfinite(value):
                 raise ValueError(self._not_finite(key, value))
-        else:
+        elif kind is not int:
             array = np.asarray(value)
             if array.dtype.kind not in "fiu":
                 raise ValueError(f"Q-values must be numbers, got {short_repr(value)} for {self._where(key)}")
