@@ -18,10 +18,14 @@
  *            makes 100 ms of firmware time pass in a few wall-clock ms: a frame that
  *            the computer delivers in two pieces may then be discarded as torn)
  *   --invert the inversion switch (D4) is closed
+ *   --eeprom FILE  the EEPROM's 1024 bytes: loaded at start if FILE exists, saved at exit
+ *            (so a calibration survives a "power cycle", as on a board)
+ *   --setup XPIN XMIN XMAX YPIN YMIN YMAX  the calibration the body starts with (default
+ *            9 1000 2000 10 1000 2000, the firmware's power-on default)
  *
  * On stdout it prints "ready PTY LINK", then "move ..." for every move (as in the log).
  * On stdin it understands "state" (prints "state t_us RX_BYTES LAST_RX_US PIN9_US PIN10_US
- * MOVES", times in simulated microseconds), "setup XPIN XMIN XMAX YPIN YMIN YMAX" (the
+ * MOVES", times in simulated microseconds, a width 0 until a pulse was measured), "setup XPIN XMIN XMAX YPIN YMIN YMAX" (the
  * calibration the firmware was given with SET_SERVO_POSITION, so the body reads the new
  * pulse widths right) and "quit". It also stops when stdin closes (so run it in a terminal
  * of its own, or keep its stdin open), on Ctrl-C and on SIGTERM, and removes its link.
@@ -41,6 +45,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "avr_eeprom.h"
 #include "avr_ioport.h"
 #include "avr_uart.h"
 #include "sim_avr.h"
@@ -68,7 +73,8 @@ static int table[GRID][GRID][N_ACTIONS];
 static FILE *move_log;
 
 static joint_t joint_x = {9, 1000, 2000}, joint_y = {10, 1000, 2000};
-static double width_us[11];          /* last pulse width measured on pins 9 and 10 */
+static double width_us[11];          /* last pulse width on pins 9 and 10 (or assumed) */
+static int measured[11];             /* a pulse has been measured on the pin */
 static avr_cycle_count_t rise_at[11];
 static int recalibrating;            /* after "setup": wait until the pins match the new setup */
 
@@ -227,6 +233,7 @@ static void servo_pin_changed(avr_irq_t *irq, uint32_t value, void *param)
         if (width < 400 || width > 3000)  /* not a servo pulse (the pins being set up) */
             return;
         width_us[pin] = width;
+        measured[pin] = 1;
         body_update();
     }
 }
@@ -248,7 +255,8 @@ static void command(char *line)
     double x0, x1, y0, y1;
     if (strncmp(line, "state", 5) == 0) {
         printf("state %llu %lu %llu %.1f %.1f %ld\n", avr_us(avr->cycle), rx_bytes,
-               avr_us(last_rx), width_us[9], width_us[10], moves);
+               avr_us(last_rx), measured[9] ? width_us[9] : 0, measured[10] ? width_us[10] : 0,
+               moves);
     } else if (sscanf(line, "setup %d %lf %lf %d %lf %lf", &xp, &x0, &x1, &yp, &y0, &y1) == 6) {
         joint_x = (joint_t){xp, x0, x1};
         joint_y = (joint_t){yp, y0, y1};
@@ -298,6 +306,36 @@ static avr_cycle_count_t drive_inputs(avr_t *a, avr_cycle_count_t when, void *pa
 }
 
 static const char *link_made;
+static const char *eeprom_path;
+
+#define EEPROM_SIZE 1024
+
+static void load_eeprom(void)
+{
+    uint8_t bytes[EEPROM_SIZE];
+    FILE *f = fopen(eeprom_path, "rb");
+    if (!f)
+        return;  /* a new board: the EEPROM is erased */
+    size_t n = fread(bytes, 1, sizeof(bytes), f);
+    fclose(f);
+    if (n != sizeof(bytes))
+        die("the --eeprom file must hold 1024 bytes");
+    avr_eeprom_desc_t desc = {bytes, 0, sizeof(bytes)};
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_SET, &desc);
+}
+
+static void save_eeprom(void)
+{
+    uint8_t bytes[EEPROM_SIZE];
+    avr_eeprom_desc_t desc = {bytes, 0, sizeof(bytes)};
+    char temporary[4096];
+    snprintf(temporary, sizeof(temporary), "%s.tmp", eeprom_path);
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &desc);
+    FILE *f = fopen(temporary, "wb");
+    if (!f || fwrite(bytes, 1, sizeof(bytes), f) != sizeof(bytes) || fclose(f) != 0 ||
+        rename(temporary, eeprom_path) != 0)
+        fprintf(stderr, "crawler_sim: cannot save the --eeprom file\n");
+}
 
 static void remove_link(void)
 {
@@ -318,6 +356,9 @@ static void no_sleep(avr_t *a, avr_cycle_count_t how_long)
     (void)how_long;
 }
 
+#define USAGE "usage: crawler_sim FIRMWARE.elf --table TABLE --link PATH [--log FILE] " \
+              "[--speed K] [--invert] [--eeprom FILE] [--setup XPIN XMIN XMAX YPIN YMIN YMAX]"
+
 int main(int argc, char **argv)
 {
     const char *elf = NULL, *table_path = NULL, *link_path = NULL, *log_path = NULL;
@@ -328,13 +369,21 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--log") && i + 1 < argc) log_path = argv[++i];
         else if (!strcmp(argv[i], "--speed") && i + 1 < argc) speed = atof(argv[++i]);
         else if (!strcmp(argv[i], "--invert")) invert = 1;
+        else if (!strcmp(argv[i], "--eeprom") && i + 1 < argc) eeprom_path = argv[++i];
+        else if (!strcmp(argv[i], "--setup") && i + 6 < argc) {
+            joint_x = (joint_t){atoi(argv[i + 1]), atof(argv[i + 2]), atof(argv[i + 3])};
+            joint_y = (joint_t){atoi(argv[i + 4]), atof(argv[i + 5]), atof(argv[i + 6])};
+            i += 6;
+        }
         else if (argv[i][0] != '-' && !elf) elf = argv[i];
-        else die("usage: crawler_sim FIRMWARE.elf --table TABLE --link PATH [--log FILE] "
-                 "[--speed K] [--invert]");
+        else die(USAGE);
     }
     if (!elf || !table_path || !link_path)
-        die("usage: crawler_sim FIRMWARE.elf --table TABLE --link PATH [--log FILE] "
-            "[--speed K] [--invert]");
+        die(USAGE);
+    if ((joint_x.pin != 9 && joint_x.pin != 10) || (joint_y.pin != 9 && joint_y.pin != 10) ||
+        joint_x.pin == joint_y.pin || joint_x.min_us >= joint_x.max_us ||
+        joint_y.min_us >= joint_y.max_us)
+        die("--setup needs pins 9 and 10 (one each) and min < max");
     if (speed < 0)
         die("--speed must be 0 (no limit) or more");
     read_table(table_path);
@@ -353,6 +402,10 @@ int main(int argc, char **argv)
     avr->frequency = 16000000;
     avr_load_firmware(avr, &firmware);
     avr->sleep = no_sleep;
+    if (eeprom_path) {
+        load_eeprom();  /* after the ELF, whose .eeprom section would overwrite it */
+        atexit(save_eeprom);
+    }
 
     /* uart_pty always links /tmp/simavr-uart0 as well: keep our own link, drop that one
      * if it is ours, so that runs side by side never share a name. */
@@ -381,7 +434,8 @@ int main(int argc, char **argv)
                             servo_pin_changed, (void *)(intptr_t)10);
     drive_inputs(avr, 0, NULL);
     avr_cycle_timer_register_usec(avr, 5000, drive_inputs, NULL);
-    width_us[9] = width_us[10] = 1000;
+    width_us[joint_x.pin] = joint_x.min_us;
+    width_us[joint_y.pin] = joint_y.min_us;
     printf("ready %s %s\n", pty.pty.slavename, link_path);
 
     double start = now_us();

@@ -104,10 +104,13 @@ class SimulatedRobot:
         rewards: the body's ticks per (row, col, action).
         speed: the harness's ``--speed`` (simulated time ≤ speed × wall time).
         invert: the inversion switch is closed.
+        eeprom: a file for the EEPROM (loaded at start if it exists, saved at the end).
+        setup: the calibration the body starts with (x pin, min, max, y pin, min, max).
     """
 
     def __init__(self, elf: Path, harness: Path, folder: Path, rewards, *, speed: float = 2.0,
-                 invert: bool = False, timeout: float = 10.0) -> None:
+                 invert: bool = False, eeprom: Path | None = None,
+                 setup: tuple[int, ...] | None = None, timeout: float = 10.0) -> None:
         folder.mkdir(parents=True, exist_ok=True)
         self.table = write_table(folder / "table.txt", rewards)
         self.link = str(folder / "robot")
@@ -117,6 +120,10 @@ class SimulatedRobot:
                    "--log", str(self.log_path), "--speed", str(speed)]
         if invert:
             command.append("--invert")
+        if eeprom is not None:
+            command += ["--eeprom", str(eeprom)]
+        if setup is not None:
+            command += ["--setup", *map(str, setup)]
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         stderr=subprocess.PIPE, text=True, bufsize=1)
         self._lines: queue.Queue[str] = queue.Queue()

@@ -111,3 +111,22 @@ def test_a_servo_setup_out_of_range_changes_nothing(sim):
         robot.step(cl.Action.DOWN)  # the old calibration still holds
     _widths(sim, {9: 1000, 10: 1250})
     assert [m.after for m in sim.moves()] == [(1, 0)]
+
+
+def test_the_calibration_survives_a_power_cycle(make_robot, tmp_path):
+    eeprom = tmp_path / "eeprom.bin"
+    calibration = (9, 1200, 1800, 10, 1100, 1900)
+    first = make_robot(eeprom=eeprom)
+    with _driver(first) as robot:
+        first.setup(*calibration)
+        robot.set_servo_position(*calibration)
+    first.close()  # the board is switched off; the harness saves the EEPROM
+    again = make_robot(eeprom=eeprom, setup=calibration)
+    _widths(again, {9: 1200, 10: 1100})  # A0 under the stored calibration, from power-on
+    with _driver(again) as robot:
+        robot.reset()
+        robot.step(cl.Action.DOWN)
+    _widths(again, {9: 1200, 10: 1300})
+    assert [m.after for m in again.moves()] == [(1, 0)]
+    fresh = make_robot()  # a board that was never calibrated starts at the defaults
+    _widths(fresh, {9: 1000, 10: 1000})

@@ -27,8 +27,8 @@ def _walk(robot, steps, seed=0):
 def test_reset_finds_the_robot_where_the_firmware_powers_on(robot, sim):
     state, _ = robot.reset()
     assert robot.label(state) == "A0" and sim.moves() == []
-    state = sim.state()
-    assert state.pin9_us == pytest.approx(1000, abs=3) and state.pin10_us == pytest.approx(1000, abs=3)
+    sim.wait_until(lambda s: abs(s.pin9_us - 1000) < 3 and abs(s.pin10_us - 1000) < 3,
+                   "both servos at 1000 µs (position 0 of the power-on range)")
 
 
 def test_100_random_walks_agree_with_the_harness_log(robot, sim):
