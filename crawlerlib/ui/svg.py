@@ -709,7 +709,8 @@ def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,
     return line_chart([(rewards[start:], "#b0bec5", "reward"),
                        (average[start:], "#1565c0", f"average of {window}")],
                       width=width, height=height, x0=steps - (len(rewards) - start), zoom=zoom,
-                      title=f"reward per step · step {steps} · average {mean}")
+                      title=(f"reward per step · step {steps} · average {mean}" if width >= 330
+                             else f"reward · step {steps} · average {mean}"))  # a narrow plot
 
 
 def gait_bars(learned, best, *, width: float = 380, name: str = "learned", best_name: str = "best",
