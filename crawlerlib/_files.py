@@ -31,9 +31,9 @@ _TEMP = re.compile(r"\.(?P<name>.+)\.(?:(?P<pid>\d+)-[0-9a-f]+|[a-z0-9_]{8})\.tm
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically and return the path written.
+    """Write ``data`` to ``path`` atomically and return ``path`` (as a Path).
 
-    Through a symbolic link, the link's target is written (and returned).
+    Through a symbolic link, the file the link points to is written; the link stays.
 
     Raises:
         IsADirectoryError: ``path`` is a folder.
@@ -67,7 +67,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         raise
     _sync_folder(target.parent)
     remove_stale_temporaries(target)
-    return target
+    return Path(path)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
