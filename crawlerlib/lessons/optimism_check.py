@@ -1,24 +1,26 @@
 """Lesson 04's optimistic initial values: which starting value makes 300 actions enough?
 
 The robot learns on the recorded robot with sensor noise (σ = 1.5 ticks) for the
-lab's 300 actions — about 30 seconds with a move time of 0.1 s — with α = 1,
-γ = 0.9 and no random moves at all (ε = 0): it explores only because untried
-moves start with a value that looks better than what it has found. The check
-runs the student's starting value over 200 seeds and compares it with other
-values run the same way.
+lab's 300 actions — about 30 seconds with a move time of 0.1 s — with the lab's
+settings (:data:`crawlerlib.LAB_SETTINGS`: Q-learning, α = 1, γ = 0.95 and no
+random moves at all, ε = 0) except the starting value: it explores only because
+untried moves start with a value that looks better than what it has found. The
+check runs the student's starting value over 200 seeds and compares it with
+other values run the same way.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from crawlerlib.learning.settings import LAB_SETTINGS
 from crawlerlib.lessons.checks import FAIL, TODO, _is_stub_value, _number, _Outcome, _report, _wrong
 
-#: The learner of the experiment: Q-learning, greedy (ε = 0), trusting each reading (α = 1).
-SETTINGS = {"alpha": 1.0, "gamma": 0.9, "epsilon": 0.0}
+#: The learner of the experiment: the lab's settings without its starting value.
+SETTINGS = {k: LAB_SETTINGS[k] for k in ("alpha", "gamma", "epsilon")}
 STEPS, NOISE, SEEDS = 300, 1.5, 200
 #: The starting values the student's is compared with.
-INITIALS = (0.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 200.0, 500.0)
+INITIALS = (0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 100.0, 120.0, 150.0, 200.0, 500.0)
 #: To pass: this share of runs walks forward at the end, and the mean gait is within
 #: this share of the best starting value's.
 FORWARD, NEAR_BEST = 0.85, 0.85
@@ -30,7 +32,7 @@ def optimism_experiment(initial, *, seeds: int = SEEDS):
     from crawlerlib.worlds.recorded import recorded_robot
 
     world = recorded_robot(noise=NOISE)
-    return batch_run(world, "q_learning", seeds=seeds, steps=STEPS, initial=initial, **SETTINGS)
+    return batch_run(world, LAB_SETTINGS["algorithm"], seeds=seeds, steps=STEPS, initial=initial, **SETTINGS)
 
 
 def optimism_table(result) -> dict[float, tuple[float, float]]:

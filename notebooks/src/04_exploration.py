@@ -126,8 +126,8 @@ for rate in (0.001, 0.005):
 #
 # The paper's robot learned a forward gait in about 30 seconds. Here is that lab: the
 # recorded robot with the sensor noise of a real encoder (σ = 1.5 ticks), 300 actions of
-# 0.1 s each, Q-learning with α = 1 (trust each reading), γ = 0.9 and **ε = 0**. Only the
-# starting value of the Q-table is yours.
+# 0.1 s each, and the lab's settings (`cl.LAB_SETTINGS`): Q-learning with α = 1 (trust
+# each reading), γ = 0.95 and **ε = 0**. Only the starting value of the Q-table is yours.
 #
 # ### Exercise 2 — a starting value that makes 300 actions enough
 #
@@ -138,7 +138,7 @@ for rate in (0.001, 0.005):
 
 # %% tags=["exercise"]
 ### BEGIN SOLUTION: my_initial = ...
-my_initial = 40
+my_initial = 60
 ### END SOLUTION
 
 # %%
@@ -152,8 +152,10 @@ lab = cl.lessons.optimism_experiment(list(cl.lessons.optimism_check.INITIALS))
 print(f"{'initial':>8} | walks forward after 300 actions | gait per step")
 for initial, (forward, gait) in cl.lessons.optimism_table(lab).items():
     print(f"{initial:>8g} | {forward:>30.0%} | {gait:>12.2f}")
+gamma = cl.LAB_SETTINGS["gamma"]
 print(f"300 actions × 0.1 s = {300 * 0.1:.0f} s; the best gait earns {best.reward_per_step:.2f} per step, "
-      f"worth about {best.reward_per_step / (1 - 0.9):.0f} at γ = 0.9")
+      f"worth about {best.reward_per_step / (1 - gamma):.0f} at γ = {gamma:g}; the lab starts at "
+      f"{cl.LAB_SETTINGS['initial']:g}")
 
 # %% [markdown]
 # **Explain** (in a sentence or two, in a cell of your own): why do starting values far

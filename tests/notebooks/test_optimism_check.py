@@ -1,4 +1,4 @@
-"""Lesson 04's optimistic-start exercise: 300 actions on the noisy recorded robot (α 1, ε 0, γ 0.9)."""
+"""Lesson 04's optimistic-start exercise: 300 actions on the noisy recorded robot, the lab's settings."""
 
 from __future__ import annotations
 
@@ -14,11 +14,12 @@ def table():
 
 def test_the_sweet_spot_is_optimistic_but_not_far_above_the_true_values(table):
     """The lesson's claims: a moderate start walks forward in most runs, too low settles, far too high
-    (above the best gait's value of about 58) is slower."""
+    (well above the best gait's value ρ / (1 − γ)) is slower."""
     forward = {v: f for v, (f, _) in table.items()}
     gait = {v: g for v, (_, g) in table.items()}
     best_start = max(gait, key=gait.get)
-    assert 20 <= best_start <= 57.5 and forward[best_start] >= optimism_check.FORWARD
+    worth = 5.75 / (1 - optimism_check.SETTINGS["gamma"])        # the best gait's value, ρ / (1 − γ)
+    assert 20 <= best_start < worth and forward[best_start] >= optimism_check.FORWARD
     assert gait[0.0] < 0.5 * gait[best_start]                    # too low: settles early
     assert gait[200.0] < 0.5 * gait[best_start] and gait[500.0] <= gait[200.0] + 0.2   # far too high: slow
     assert forward[500.0] < forward[best_start] - 0.3
