@@ -27,7 +27,7 @@ from crawlerlib import Action
 from crawlerlib.robot.driver import STEP_MARGIN
 from crawlerlib.robot.environment import CrawlerRobot
 from crawlerlib.robot.errors import RobotError
-from crawlerlib.robot.protocol import CommandParser
+from crawlerlib.robot.protocol import FrameParser
 from crawlerlib.robot.virtual import Firmware
 
 FLOOD_SECONDS = 3.0
@@ -53,7 +53,7 @@ class FloodingRobot:
     def __init__(self, transport: str, junk: bytes, *, pause: float = FLOOD_PAUSE,
                  limit: int = FLOOD_BYTES):
         self.firmware = Firmware(cl.recorded_robot(), start="A3")
-        self.parser = CommandParser()
+        self.parser = FrameParser()  # v1 and v2
         self.junk = junk
         self.pause, self.limit = pause, limit
         self.flooding = threading.Event()
@@ -148,16 +148,18 @@ class FloodingRobot:
 @pytest.mark.parametrize("junk", ["random", "length bytes"])
 @pytest.mark.parametrize("transport", ["pty", "tcp"])
 @pytest.mark.parametrize("flood", ["steady", "continuous", "burst"])
+@pytest.mark.parametrize("version", [1, 2])
 def test_a_flood_never_holds_a_step_longer_than_its_timeout_plus_the_margin(transport, junk,
-                                                                           flood):
+                                                                           flood, version):
     """steady: 800 kB/s for 3 s; continuous: a chunk every 2 ms for 3 s (the line never falls
     quiet for a poll); burst: 2 MB as fast as the line takes it."""
     options = {"steady": {}, "continuous": {"pause": 0.002, "limit": 10**9},
                "burst": {"pause": 0.0, "limit": 2_000_000}}[flood]
     robot = FloodingRobot(transport, _junk(junk), **options)
     try:
-        with CrawlerRobot(robot.url, timeout=TIMEOUT, startup_timeout=1.0) as env:
-            assert env.label(env.reset()[0]) == "A3"
+        with CrawlerRobot(robot.url, timeout=TIMEOUT, startup_timeout=1.0,
+                          protocol=version) as env:
+            assert env.label(env.reset()[0]) == "A3" and env.protocol_version == version
             robot.flooding.set()
             deadline = time.monotonic() + 2  # let junk pile up before the step
             while env.link._serial.in_waiting == 0 and time.monotonic() < deadline:
