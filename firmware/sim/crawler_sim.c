@@ -8,6 +8,7 @@
  * spread over the move as the joint sweeps. It keeps its own log of the moves.
  *
  *   crawler_sim FIRMWARE.elf --table TABLE --link PATH [--log FILE] [--speed K] [--invert]
+ *               [--eeprom FILE] [--setup XPIN XMIN XMAX YPIN YMIN YMAX]
  *
  *   --table  the ticks of every move: a line "crawler-reward-table 1", a line "ROWS COLS",
  *            then one line per cell "row col up down left right" (whole numbers)
@@ -24,17 +25,16 @@
  *            9 1000 2000 10 1000 2000, the firmware's power-on default)
  *
  * On stdout it prints "ready PTY LINK", then "move ..." for every move (as in the log).
- * On stdin it understands "state" (prints "state t_us RX_BYTES LAST_RX_US PIN9_US PIN10_US
- * MOVES", times in simulated microseconds, a width 0 until a pulse was measured), "setup XPIN XMIN XMAX YPIN YMIN YMAX" (the
- * calibration the firmware was given with SET_SERVO_POSITION, so the body reads the new
- * pulse widths right) and "quit". It also stops when stdin closes (so run it in a terminal
+ * On stdin it understands "state" (prints "state T_US RX_BYTES LAST_RX_US PIN9_US PIN10_US
+ * MOVES": times in simulated microseconds, a width 0 until a pulse was measured),
+ * "setup XPIN XMIN XMAX YPIN YMIN YMAX" (the calibration the firmware is about to get with
+ * SET_SERVO_POSITION, so the body reads the new pulse widths right) and "quit". It also stops when stdin closes (so run it in a terminal
  * of its own, or keep its stdin open), on Ctrl-C and on SIGTERM, and removes its link.
  *
  * Debian's simavr 1.6 uart_pty stalls on a single write of 512 bytes or more until the
  * firmware sends something; the driver never writes that much at once.
  */
 #define _DEFAULT_SOURCE
-#include <errno.h>
 #include <math.h>
 #include <poll.h>
 #include <signal.h>
