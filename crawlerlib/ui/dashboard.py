@@ -632,6 +632,7 @@ class LearningDashboard:
         the human trainer has no move queued.
         """
         self.runner.pause()
+        self._message = ""  # the last event's line is old news once a run begins
         taken = 0
         try:
             for _ in range(int(steps)):
