@@ -136,7 +136,8 @@ def grade_folder(folder, *, timeout: float = 300.0, kernel_name: str = "python3"
     """Execute every notebook in ``folder`` (and its subfolders) and collect the checks' verdicts.
 
     **This runs the students' code** with your permissions (see the module's docstring).
-    Each notebook runs in a fresh kernel in its own folder; the files are not changed.
+    Each notebook runs in a fresh kernel, in the notebook's folder; grading does not
+    rewrite the notebooks (their code may write files, though).
 
     Args:
         folder: the folder of submitted notebooks (``.ipynb_checkpoints`` are skipped).
@@ -147,8 +148,8 @@ def grade_folder(folder, *, timeout: float = 300.0, kernel_name: str = "python3"
         A :class:`GradeReport` with one row per notebook.
 
     Raises:
-        ValueError: ``folder`` is not a folder or holds no notebook, or ``timeout``
-            is not a positive number of seconds.
+        ValueError: ``folder`` is not a folder or holds no notebook, ``timeout`` is not
+            a positive number of seconds, or there is no kernel called ``kernel_name``.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -157,12 +158,24 @@ def grade_folder(folder, *, timeout: float = 300.0, kernel_name: str = "python3"
     if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
             or timeout <= 0:
         raise ValueError(f"timeout must be a positive number of seconds (per notebook), got {timeout!r}")
+    _check_kernel(kernel_name)
     notebooks = sorted(p for p in folder.rglob("*.ipynb")
                        if ".ipynb_checkpoints" not in p.relative_to(folder).parts and p.is_file())
     if not notebooks:
         raise ValueError(f"folder {str(folder)!r} holds no notebooks (.ipynb files) to grade")
     return GradeReport([grade_notebook(p, folder, timeout=timeout, kernel_name=kernel_name)
                         for p in notebooks], timeout)
+
+
+def _check_kernel(kernel_name: str) -> None:
+    from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
+
+    try:
+        KernelSpecManager().get_kernel_spec(kernel_name)
+    except (NoSuchKernel, TypeError, ValueError):
+        names = ", ".join(sorted(KernelSpecManager().find_kernel_specs())) or "none"
+        raise ValueError(f"kernel_name must be an installed Jupyter kernel, got {kernel_name!r} "
+                         f"(installed: {names})") from None
 
 
 def grade_notebook(path: Path, folder: Path, *, timeout: float, kernel_name: str = "python3") -> Submission:

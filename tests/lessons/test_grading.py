@@ -139,6 +139,13 @@ def test_a_wrong_timeout_is_named(tmp_path, timeout):
         grade_folder(tmp_path, timeout=timeout)
 
 
+def test_a_missing_kernel_is_named(tmp_path):
+    write(tmp_path / "a.ipynb", "1")
+    with pytest.raises(ValueError, match=r"kernel_name must be an installed Jupyter kernel, got 'nope' "
+                                         r"\(installed: .*python3"):
+        grade_folder(tmp_path, kernel_name="nope")
+
+
 def test_a_wrong_folder_is_named(tmp_path):
     with pytest.raises(ValueError, match="folder must be a folder"):
         grade_folder(tmp_path / "missing")
