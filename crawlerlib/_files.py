@@ -56,7 +56,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
     try:
         with os.fdopen(fd, "wb") as handle:
-            if old is not None:
+            if old is not None and hasattr(os, "fchmod"):  # not on Windows: no mode bits there
                 os.fchmod(handle.fileno(), stat.S_IMODE(old.st_mode))
             handle.write(data)
             handle.flush()
@@ -79,8 +79,8 @@ def remove_stale_temporaries(target: Path) -> list[Path]:
     """Delete the temporary files a killed save of ``target`` left in its folder.
 
     A temporary file is stale when the process that wrote it has ended, or, for a
-    name without a process id (an older crawlerlib), when it is older than
-    :data:`STALE_AFTER`. Only our own regular files are touched; returns them.
+    name without a process id (an older crawlerlib) and on Windows (where we do not
+    ask whether a process lives), when it is older than :data:`STALE_AFTER`. Only our own regular files are touched; returns them.
     """
     removed = []
     try:
@@ -96,16 +96,18 @@ def remove_stale_temporaries(target: Path) -> list[Path]:
             info = os.lstat(path)
         except OSError:
             continue
-        if not stat.S_ISREG(info.st_mode) or info.st_uid != os.getuid():
+        if not stat.S_ISREG(info.st_mode) or info.st_uid != getattr(os, "getuid", lambda: 0)():
             continue
         pid = match["pid"]
-        stale = (not _running(int(pid))) if pid else time.time() - info.st_mtime > STALE_AFTER
+        old = time.time() - info.st_mtime > STALE_AFTER
+        stale = (not _running(int(pid))) if pid and os.name == "posix" else old
         if stale and _remove(path):
             removed.append(path)
     return removed
 
 
 def _running(pid: int) -> bool:
+    """Is process ``pid`` alive? (POSIX only: on Windows ``os.kill(pid, 0)`` sends Ctrl+C.)"""
     if pid == os.getpid():
         return True  # another thread of ours may be saving right now
     try:
