@@ -6,8 +6,10 @@
 
 The pictures come from :mod:`crawlerlib.ui.svg` (pure functions returning SVG
 strings, usable without ipywidgets); learning runs in a
-:class:`~crawlerlib.ui.runner.Runner` thread. Built on stock ipywidgets only,
-so the apps work in JupyterLab, Notebook 7, VS Code and Voilà. The apps are
+:class:`~crawlerlib.ui.runner.Runner` thread; keys and clicks on the drawings
+come through ipyevents (:mod:`crawlerlib.ui.events`). Built on stock ipywidgets
+and ipyevents, so the apps work in JupyterLab, Notebook 7, VS Code and Voilà
+(without ipyevents the buttons and drop-downs still work). The apps are
 imported on first use, so ``crawlerlib.ui.svg`` works without ipywidgets.
 """
 

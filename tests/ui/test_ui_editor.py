@@ -344,3 +344,15 @@ def test_clicks_on_a_drawing_shown_smaller_than_drawn_pick_the_right_cell():
     assert editor.clicks.handle(event) == "B3"
     wide = {"type": "click", "relativeX": x, "relativeY": y, "boundingRectWidth": 2 * width}
     assert editor.clicks.handle(wide) == "B3"  # a wider place does not stretch the drawing
+
+
+def test_clear_live_empties_the_live_table():
+    world = cl.GridWorld(5, 5)
+    editor = RewardEditor(world, live=True)
+    from crawlerlib.learning.agent import Transition
+
+    editor.record(Transition(state=0, action=A.DOWN, reward=9.0, next_state=5, info={}))
+    assert editor.world.rewards[0, 0, A.DOWN] == 9 and editor.observed.sum() == 1 and editor.current == 5
+    editor.clear_live()
+    assert not editor.world.rewards.any() and not editor.observed.any() and editor.current is None
+    assert "cl-pale" in editor.picture.value and 'class="cell current' not in editor.picture.value
