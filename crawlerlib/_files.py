@@ -80,7 +80,8 @@ def remove_stale_temporaries(target: Path) -> list[Path]:
 
     A temporary file is stale when the process that wrote it has ended, or, for a
     name without a process id (an older crawlerlib) and on Windows (where we do not
-    ask whether a process lives), when it is older than :data:`STALE_AFTER`. Only our own regular files are touched; returns them.
+    ask whether a process lives), when it is older than :data:`STALE_AFTER`. Only our
+    own regular files are touched; returns them.
     """
     removed = []
     try:
