@@ -361,3 +361,17 @@ def test_the_fit_button_fits_in_the_background(dashboards, monkeypatch):
     wait_for(lambda: "Fitted simulation" in d.environment_buttons.options)
     wait_for(lambda: not d.fit_button.disabled)
     assert len(calls) == 1 and d.environments.kind == "Virtual robot"
+
+
+def test_without_ipyevents_the_buttons_still_work_and_the_key_line_says_why(dashboards, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ipyevents", None)  # not installed
+    d = dashboards(cl.recorded_robot(), seed=14)
+    assert d.key_area.events is None and "pip install ipyevents" in d.key_area.label.value
+    d.move_buttons[A.DOWN].click()
+    assert d.experiment.total_steps == 1
+    editor = cl.ui.RewardEditor(cl.recorded_robot())
+    assert editor.clicks.events is None
+    editor.cell_dropdown.value = "B3"
+    assert editor.selected == "B3"
