@@ -234,6 +234,12 @@ def _learn(args) -> int:
     from crawlerlib.learning.checkpoint import Checkpoint, SaveRescued
     from crawlerlib.robot.errors import RobotError
 
+    if args.load:  # a damaged or missing file is named before a robot is connected
+        try:
+            cl.QTable.load(args.load)
+        except (OSError, cl.QTableFileError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 1
     try:
         env, where = _make_env(args)
     except RobotError as error:

@@ -295,3 +295,14 @@ def test_learn_s_defaults_are_the_lab_settings_and_the_help_says_so(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "cl.LAB_SETTINGS" in text and "crawlerlib/learning/settings.py" in text
     assert f"(default: {cl.LAB_SETTINGS['alpha']:g})" in text
+
+
+def test_a_missing_or_damaged_load_file_is_named_before_the_robot_is_connected(tmp_path, capsys):
+    damaged = tmp_path / "q.npz"
+    damaged.write_bytes(b"PK\x03\x04 not really a zip")
+    with VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0) as robot:
+        for path in (tmp_path / "missing.npz", damaged):
+            assert main(["learn", "--robot", robot.url, "--timeout", "0.2", "--no-progress",
+                         "--load", str(path)]) == 1
+            assert str(path) in capsys.readouterr().err
+        assert robot.log == []  # not a single command went to the robot
