@@ -325,6 +325,40 @@ class Nak:
         return NAK_MEANINGS.get(self.code, f"error 0x{self.code:02X}")
 
 
+def parse_v2_reply(frame: bytes, *, seq: int | None = None, rows: int = 5, cols: int = 5,
+                   expect_type: int | None = None) -> Reply | Nak:
+    """Check and decode exactly one v2 reply or NAK frame (``seq``: the one it must echo).
+
+    Raises:
+        ProtocolError: saying which check failed (sync, length, CRC, seq, type, range).
+    """
+    frame = bytes(frame)
+    shown = frame.hex(" ")
+    if len(frame) < V2_OVERHEAD or frame[0] != V2_SYNC:
+        raise ProtocolError(f"a v2 frame starts with A5 and has at least {V2_OVERHEAD} bytes, "
+                            f"got {shown}")
+    if len(frame) != V2_OVERHEAD + frame[3]:
+        raise ProtocolError(f"the frame's length byte says {frame[3]} data bytes, but it has "
+                            f"{len(frame) - V2_OVERHEAD}: {shown}")
+    if crc8(frame[1:-1]) != frame[-1]:
+        raise ProtocolError(f"the frame's CRC is 0x{frame[-1]:02X}, its bytes give "
+                            f"0x{crc8(frame[1:-1]):02X}: {shown}")
+    got_seq, kind, length, data = frame[1], frame[2], frame[3], frame[4:-1]
+    if seq is not None and got_seq != seq:
+        raise ProtocolError(f"the frame answers request {got_seq}, expected {seq}: {shown}")
+    if kind == NAK and length == 1:
+        return Nak(got_seq, data[0])
+    if length != REPLY_DATA_LENGTH:
+        raise ProtocolError(f"a reply has {REPLY_DATA_LENGTH} data bytes, got {length}: {shown}")
+    if expect_type is not None and kind != expect_type:
+        raise ProtocolError(f"the reply's type byte is 0x{kind:02X}, expected 0x{expect_type:02X}: "
+                            f"{shown}")
+    if data[0] >= cols or data[1] >= rows:
+        raise ProtocolError(f"the reply's position x={data[0]}, y={data[1]} is off the "
+                            f"{rows} × {cols} grid: {shown}")
+    return Reply(kind, data[0], data[1], data[2] - 256 if data[2] > 127 else data[2], got_seq)
+
+
 @dataclass
 class V2Scan:
     """What :func:`find_v2_reply` found in a buffer.

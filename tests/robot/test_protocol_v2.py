@@ -226,3 +226,17 @@ def test_the_worked_exchange_in_the_docs_is_what_the_code_sends_and_answers():
         assert reply[0] != protocol.V2_SYNC or protocol.crc8(reply[1:-1]) == reply[-1], answer
         (command,) = parser.feed(request)
         assert firmware.execute(command)[0] == reply, meaning
+
+
+def test_parse_v2_reply_checks_every_byte():
+    good = protocol.v2_reply_frame(3, WALK, 1, 3, -8)
+    assert protocol.parse_v2_reply(good, seq=3, expect_type=WALK) == protocol.Reply(WALK, 1, 3,
+                                                                                    -8, 3)
+    assert protocol.parse_v2_reply(protocol.nak_frame(3, 4)) == Nak(3, 4)
+    bad_crc = good[:-1] + bytes([good[-1] ^ 1])
+    for frame, says in [(good[1:], "starts with A5"), (good[:-1], "length byte says 3"),
+                        (bad_crc, "CRC"), (protocol.v2_reply_frame(3, WALK, 7, 3, 0), "off the")]:
+        with pytest.raises(ProtocolError, match=says):
+            protocol.parse_v2_reply(frame)
+    with pytest.raises(ProtocolError, match="answers request 3, expected 4"):
+        protocol.parse_v2_reply(good, seq=4)
