@@ -288,7 +288,10 @@ def _learn(args) -> int:
               f"{error}", file=sys.stderr)
         env.close()
         return 1
-    _report(args, env, where, Q, experiment)
+    try:
+        _report(args, env, where, Q, experiment)
+    except KeyboardInterrupt:  # Ctrl+C after the run: the table is saved already
+        stopper.signal = stopper.signal or 2  # SIGINT
     env.close()
     return _say_end(args, checkpoint, stopper, experiment)
 
