@@ -440,3 +440,31 @@ def test_an_npz_with_an_extra_or_a_missing_member(tmp_path):
 def test_model_terminal_flags_must_be_booleans(tmp_path):
     path = write_zip(tmp_path / "m.npz", model_members(terminal=npy(np.full(12, 7.0))))
     refused("model", path, "terminal array holds real numbers")
+
+
+# --- what held in the review, kept in CI so it goes on holding --------------------------------
+
+
+def test_xml_entity_expansion_and_external_entities_are_refused(tmp_path):
+    laughs = "".join(f'<!ENTITY {chr(98 + i)} "' + f"&{chr(97 + i)};" * 10 + '">' for i in range(9))
+    path = tmp_path / "w.gridworld"
+    path.write_text(f'<?xml version="1.0"?>\n<!DOCTYPE GridWorld [<!ENTITY a "aaaaaaaaaa">{laughs}]>\n'
+                    '<GridWorld cols="2" rows="1">&j;</GridWorld>')
+    # expat stops the expansion at its amplification limit, after some megabytes
+    assert peak_megabytes(lambda: refused("xml", path, "not valid XML")) < 100
+    path.write_text('<?xml version="1.0"?>\n<!DOCTYPE GridWorld [<!ENTITY x SYSTEM "file:///etc/passwd">]>\n'
+                    '<GridWorld cols="2" rows="1">&x;</GridWorld>')
+    assert "root:" not in refused("xml", path, "undefined entity")
+
+
+def test_an_object_array_s_reduce_payload_never_runs(tmp_path):
+    class Boom:
+        def __reduce__(self):
+            return (os.system, ("touch " + str(tmp_path / "pwned"),))
+
+    buffer = io.BytesIO()
+    np.save(buffer, np.array([Boom()], dtype=object), allow_pickle=True)
+    path = write_zip(tmp_path / "q.npz", table_members(values=buffer.getvalue()))
+    refused("q-table", path)
+    refused("model", write_zip(tmp_path / "m.npz", model_members(counts=buffer.getvalue())))
+    assert not (tmp_path / "pwned").exists()
