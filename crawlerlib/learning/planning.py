@@ -7,8 +7,8 @@ The Bellman optimality update, for every state at once:
 
 repeated ("sweeps") until V changes by less than ``theta``. Each sweep is one
 numpy expression over the model arrays of
-:class:`~crawlerlib.worlds.model.TabularModel`, so a 100 × 100 grid plans in
-milliseconds. :func:`value_iteration_sweeps` yields every sweep, for lessons and
+:class:`~crawlerlib.worlds.model.TabularModel`, so even a 100 × 100 grid plans
+quickly (timings: docs/performance.md). :func:`value_iteration_sweeps` yields every sweep, for lessons and
 the stepper widget that show planning one sweep at a time.
 """
 
@@ -49,7 +49,7 @@ def bellman_backup(model: TabularModel, V: np.ndarray, gamma: float) -> np.ndarr
     """One Bellman update: ``Q(s, a)`` from ``V``; impossible actions get ``-inf``."""
     if model.next_states.shape[-1] == 1:
         Q = model.rewards + gamma * (model.probs * V[model.next_states]).sum(axis=-1)
-    else:  # Σ_k probs · V in one pass: 2–3× faster than product-then-sum for K > 1
+    else:  # Σ_k probs · V in one pass: quicker than product-then-sum for K > 1
         Q = model.rewards + gamma * np.einsum("sak,sak->sa", model.probs, V[model.next_states])
     return np.where(model.valid, Q, -np.inf)
 
@@ -65,7 +65,7 @@ def _by_action(ufunc, values: np.ndarray) -> np.ndarray:
     """``ufunc`` over the 4 action columns, e.g. the row-wise maximum of an (S, 4) array.
 
     Same result as ``values.max(axis=1)``, but numpy reduces the four columns
-    element-wise about 10× faster than it reduces each short row.
+    element-wise much faster than it reduces each short row.
     """
     return ufunc.reduce([values[:, a] for a in range(values.shape[1])])
 
