@@ -42,6 +42,7 @@ class _ThreadServer:
 
     def start(self) -> None:
         # A socket pair wakes the thread (stop, bytes to send); select() takes sockets everywhere.
+        self._stop.clear()
         self._wake_r, self._wake_w = socket.socketpair()
         self._open()
         self._thread = threading.Thread(target=self._serve_forever, name="virtual-robot",

@@ -207,3 +207,14 @@ def test_the_default_log_is_capped():
     from crawlerlib.robot.core import LOG_SIZE
 
     assert VirtualRobot(cl.recorded_robot()).log.maxlen == LOG_SIZE == 10_000
+
+
+@pytest.mark.parametrize("transport", ["crawler", "pty", "tcp"])
+def test_a_stopped_robot_starts_again(transport):
+    robot = VirtualRobot(cl.recorded_robot(), transport=transport, move_time=0, start="A3")
+    for _ in range(2):
+        with robot:
+            assert robot.running
+            with CrawlerRobot(robot.url, timeout=TIMEOUT) as env:
+                assert env.label(env.reset()[0]) == "A3"
+        assert not robot.running
