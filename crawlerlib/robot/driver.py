@@ -129,7 +129,7 @@ class RobotLink:
                  startup_timeout: float = 3.0, strict: bool = False,
                  log_size: int = 1000, protocol: int | str = 1,
                  hello_timeout: float = 0.3) -> None:
-        if protocol not in PROTOCOLS or isinstance(protocol, bool):
+        if protocol not in PROTOCOLS or type(protocol) not in (int, str):
             raise ValueError(f"protocol must be 1 (the Teachingbox's), 2 (with sequence numbers "
                              f"and checksums) or 'auto' (2 if the robot speaks it), got "
                              f"{protocol!r}")

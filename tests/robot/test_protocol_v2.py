@@ -131,8 +131,9 @@ def test_auto_falls_back_to_v1_on_a_v1_robot_and_2_says_why():
             assert env.stats.timeouts == env.stats.protocol_errors == 0
         with pytest.raises(RobotError, match="does not speak protocol v2.*protocol='auto'"):
             CrawlerRobot(virtual.url, timeout=TIMEOUT, protocol=2)
-        with pytest.raises(ValueError, match="protocol must be 1 .* got 3"):
-            CrawlerRobot(virtual.url, protocol=3)
+        for bad in (3, 2.0, True, "2"):
+            with pytest.raises(ValueError, match="protocol must be 1 .* got"):
+                CrawlerRobot(virtual.url, protocol=bad)
 
 
 @pytest.mark.parametrize("version", [1, 2])
