@@ -263,7 +263,8 @@ class RobotLink:
 
         Each attempt waits at most ``timeout`` for the reply; after a fault it
         first waits for the line to fall quiet (at most ``2 × timeout``), so
-        the whole call ends within ``(retries + 1) × 3 × timeout + STEP_MARGIN``.
+        the whole call ends within ``retries + 1`` attempts of ``3 × timeout``
+        plus two read polls (:data:`POLL_INTERVAL`) each.
         """
         retries = self.retries if retries is None else retries
         timeout = self.timeout if timeout is None else timeout
