@@ -202,3 +202,31 @@ def test_after_a_flood_the_robot_is_found_where_it_is(transport):
             assert reward in (20.0, 17.0)
     finally:
         robot.close()
+
+
+@pytest.mark.parametrize("transport", ["pty", "tcp"])
+def test_a_flood_never_holds_a_state_query_past_its_bound(transport):
+    """reset() after a failed step: a quiet-line wait (≤ 2 × timeout), then the reply (≤ timeout)."""
+    from crawlerlib.robot.driver import POLL_INTERVAL
+
+    robot = FloodingRobot(transport, _junk("random"), pause=0.002, limit=10**9)
+    try:
+        with CrawlerRobot(robot.url, timeout=TIMEOUT, startup_timeout=1.0, retries=0) as env:
+            env.reset()
+            robot.flooding.set()
+            try:
+                env.step(Action.RIGHT)
+            except RobotError:
+                pass
+            started = time.monotonic()
+            try:
+                state, _ = env.reset()
+            except RobotError:
+                pass
+            else:
+                assert env.cell(state) == robot.firmware.cell
+            elapsed = time.monotonic() - started
+            assert not robot.flood_over.is_set()
+            assert elapsed < 3 * TIMEOUT + 2 * POLL_INTERVAL + STEP_MARGIN, f"{elapsed:.2f} s"
+    finally:
+        robot.close()
