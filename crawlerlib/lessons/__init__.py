@@ -34,6 +34,7 @@ from crawlerlib.lessons.experiments import (
     summary,
     sweep_table,
 )
+from crawlerlib.lessons.fitted import slippery_fit
 from crawlerlib.lessons.floor_check import check_floor_settings
 from crawlerlib.lessons.floors import (
     FloorRuns,
@@ -55,6 +56,7 @@ from crawlerlib.lessons.race import (
     cliff_world,
     greedy_path_row,
     model_based_runs,
+    prior_entry,
     race_summary,
     ranking,
     td_entry,

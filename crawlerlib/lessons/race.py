@@ -58,6 +58,21 @@ def td_entry(world, algorithm: str, settings: dict, *, seeds, steps: int, **fixe
     return Entry(dict(settings), np.asarray(runs.rewards), np.asarray(runs.gait_rewards))
 
 
+def prior_entry(world, priors, *, seeds, steps: int, algorithm: str = "q_learning", **settings) -> Entry:
+    """Runs that each start from their own table in ``priors`` (e.g. one learned in the
+    simulator per seed), with :func:`crawlerlib.batch_run`'s other ``settings``."""
+    from crawlerlib.learning.batch import batch_run
+
+    seeds = list(seeds)
+    if len(priors) != len(seeds):
+        raise ValueError(f"priors must hold one table per seed ({len(seeds)}), got {len(priors)}")
+    runs = [batch_run(world, algorithm, seeds=[seed], steps=steps, track_gait=True, Q0=prior, **settings)
+            for prior, seed in zip(priors, seeds)]
+    shown = {k: v for k, v in settings.items() if k in ("alpha", "epsilon")}
+    return Entry(shown, np.concatenate([r.rewards for r in runs]),
+                 np.concatenate([r.gait_rewards for r in runs]))
+
+
 def model_based_runs(world, *, seeds: int, steps: int, gamma: float = 0.9, optimistic: float = 40.0,
                      theta: float = 0.1, max_sweeps: int = 200, seed: int = 0) -> Entry:
     """Greedy model-based learners (remember each move's mean reward, plan after every step).

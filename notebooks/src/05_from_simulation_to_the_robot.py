@@ -3,15 +3,18 @@
 # %% [markdown]
 # # Lesson 05 — From simulation to the robot
 #
-# **Time:** about 60 minutes.
+# **Time:** about 45 minutes (learn in simulation: 5, the serial line: 10, the policy on
+# the robot: 10, learning on from the simulator's values: 10, calibrating: 10).
 #
 # **You will**
 # - learn a gait in the simulator;
 # - talk to a robot over a serial line: read its replies byte by byte;
 # - run the simulation-learned policy on the robot **greedily, with learning off** — and
 #   see how much of it survives the move to the real thing;
-# - switch learning on and let the robot improve on its own body;
-# - do the same with the dashboard's environment switch.
+# - switch learning on and measure over seeds whether starting from the simulator's values
+#   beats starting from scratch;
+# - calibrate the simulator to a robot it does not fit (`cl.fit_crawler`) and watch the
+#   transfer improve; do the same with the dashboard's environment switch.
 #
 # No hardware needed: a **virtual robot** answers the paper's serial protocol byte for
 # byte, exactly as the crawler's radio module does — here on a local network port
@@ -24,21 +27,22 @@
 # %%
 import crawlerlib as cl
 
-sim = cl.CrawlerSim(noise=1.0)
+lab = cl.LAB_SETTINGS                 # the lab's learner: Q-learning, α, γ, ε, Q₀
+sim = cl.CrawlerSim(noise=1.5)        # the simulator, fitted to the paper's robot
+print("the lab's settings:", lab)
 print("simulator's best gait:", cl.best_gait(sim))
 
 # %% [markdown]
 # ## 1. Learn in simulation
 #
 # Learning on a robot is slow (every move takes the servos about 0.1 s) and wears it out,
-# so we learn in simulation first: the settings of lesson 03 (α = 0.5, γ = 0.9,
-# ε = 0.2), 2000 simulated steps — a fraction of a second here, more than three minutes
-# on the real robot.
+# so we learn in simulation first: the lab's settings (lesson 04), 2000 simulated steps —
+# a fraction of a second here, more than three minutes on the real robot.
 
 # %% tags=["nbval-ignore-output"]
-Q = cl.QTable(sim)
-agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.2, seed=0))
-agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
+Q = cl.QTable(sim, initial=lab["initial"])
+agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=lab["epsilon"], seed=0))
+agent.add_observer(cl.QLearning(Q, alpha=lab["alpha"], gamma=lab["gamma"]))
 in_simulation = cl.Experiment(agent, sim, steps=2000, seed=0, progress=True).run()
 
 # %%
@@ -77,9 +81,10 @@ cl.lessons.check_parse_reply(parse_reply)
 #
 # ## 3. Connect to the (virtual) robot
 #
-# Start the virtual robot (in a background thread, on a free port of this computer;
-# `move_time=0` makes its moves instant for this notebook — the hardware takes about
-# 0.1 s) and connect
+# Start the virtual robot (in a background thread, on a free port of this computer). Like
+# the hardware, it reads its encoder with noise (σ = 1.5 ticks); `move_time=0` makes its
+# moves instant for this notebook — the hardware, and the virtual robot by default, take
+# 0.1 s. Then connect
 # `cl.CrawlerRobot`, the Gymnasium environment that speaks the protocol. It is a normal
 # environment, like the simulator: `reset`, `step`, `valid_actions`…
 
@@ -127,59 +132,59 @@ cl.lessons.check_greedy_action(greedy_action)
 # %%
 evaluation = cl.Experiment(cl.Agent(cl.Greedy(Q, seed=0)), robot, steps=200, seed=0).run()
 real = cl.recorded_robot()    # the table the virtual robot's body is made of
+real_best = cl.best_gait(real)
+on_robot_gait = cl.greedy_cycle(Q, real, start=robot.state)
 print(f"in simulation this gait earned {sim_gait.reward_per_step:.2f} per step")
-print(f"on the robot, greedy, learning off: {evaluation.rewards[20:].mean():.2f} per step")
-print("on the robot it walks:", cl.greedy_cycle(Q, real, start=robot.state))
-print("the robot's own best gait:", cl.best_gait(real))
+print(f"on the robot, greedy, learning off: {evaluation.rewards[20:].mean():.2f} per step "
+      f"(the robot's best gait: {real_best.reward_per_step:.2f})")
+print("on the robot it walks", "forwards" if on_robot_gait.reward_per_step > 0 else "backwards", "—",
+      on_robot_gait)
 
 # %% [markdown]
-# The robot walks the simulator's gait — and goes **backwards**. The gait that was best
-# in simulation presses down in column D and lifts the arm in column E; on this robot
-# lifting from E4 costs 30 ticks (lesson 01 saw the same). The simulator is a model, and
-# no model is the robot: the *reality gap*. So: keep learning, on the robot.
+# A simulator fitted to this robot's table carries its gait over: the numbers above say how
+# much of the robot's best gait it reaches, with learning off. No model is the robot,
+# though — the *reality gap* — so: keep learning, on the robot.
 #
-# ## 5. Learning on the robot
+# ## 5. Learning on from the simulator's values
 #
-# Same Q-table, now with a learner attached and a little exploration (ε = 0.2),
-# 2000 moves (about 3.5 minutes on the hardware).
+# Same Q-table, now with a learner attached and the lab's settings, 1000 moves (about
+# 100 s on the hardware):
 
 # %% tags=["nbval-ignore-output"]
-agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=0.2, seed=0))
-agent.add_observer(cl.QLearning(Q, alpha=0.5, gamma=0.9))
-on_robot = cl.Experiment(agent, robot, steps=2000, seed=0, progress=True).run()
+agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon=lab["epsilon"], seed=0))
+agent.add_observer(cl.QLearning(Q, alpha=lab["alpha"], gamma=lab["gamma"]))
+on_robot = cl.Experiment(agent, robot, steps=1000, seed=0, progress=True).run()
 
 # %%
 print("after learning on the robot it walks:", cl.greedy_cycle(Q, real, start=robot.state))
-print(f"reward per step, first 300 moves: {on_robot.rewards[:300].mean():.2f}, "
-      f"last 300: {on_robot.rewards[-300:].mean():.2f} (ε = 0.2 still explores)")
-ax = cl.plots.reward_per_step(on_robot.rewards, window=50, best=cl.best_gait(real).reward_per_step)
+print(f"reward per step, first 200 moves: {on_robot.rewards[:200].mean():.2f}, "
+      f"last 200: {on_robot.rewards[-200:].mean():.2f}")
+ax = cl.plots.reward_per_step(on_robot.rewards, window=50, best=real_best.reward_per_step)
 
 # %% [markdown]
-# The robot unlearned the backward gait: the TD errors of its moves were negative, their
-# values fell, and it found a gait that works on its own body. Did the simulator's values
-# help, compared with starting from zero? One run cannot say; 40 seeds can (`batch_run`
-# on the robot's table, which is what the virtual robot is made of):
+# Did the simulator's values help, compared with starting from scratch? One run cannot
+# say. **Predict** first: from the simulator's values or from the lab's optimistic start —
+# which finds the robot's best gait sooner, and which earns more on the way? Then 40
+# seeds each (`batch_run` on the robot's table with its noise — what the virtual robot is
+# made of): every seed learns 2000 steps in the simulator, then 1000 on the robot.
 
 # %%
-learned = cl.batch_run(sim, "q_learning", seeds=40, steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2)
-from_sim = [cl.batch_run(real, "q_learning", seeds=[seed], steps=2000, alpha=0.5, gamma=0.9,
-                         epsilon=0.2, Q0=learned.Q[seed]).holds_best()[0] for seed in range(40)]
-from_zero = cl.batch_run(real, "q_learning", seeds=40, steps=2000, alpha=0.5, gamma=0.9,
-                         epsilon=0.2).holds_best()
-print(f"best gait on the robot after 2000 moves: from the simulator's values in "
-      f"{sum(from_sim)} of 40 runs, from zero in {sum(from_zero)} of 40")
+noisy_robot = cl.recorded_robot(noise=1.5)
+settings = {"alpha": lab["alpha"], "epsilon": lab["epsilon"]}
+learned = cl.batch_run(sim, lab["algorithm"], seeds=40, steps=2000, gamma=lab["gamma"],
+                       initial=lab["initial"], **settings)
+starts = {
+    "from the simulator's values": cl.lessons.prior_entry(noisy_robot, learned.Q, seeds=range(40),
+                                                          steps=1000, gamma=lab["gamma"], **settings),
+    "from scratch (Q₀ = lab's)": cl.lessons.td_entry(noisy_robot, lab["algorithm"], settings, seeds=range(40),
+                                                     steps=1000, gamma=lab["gamma"], initial=lab["initial"]),
+}
+print(cl.lessons.race_summary(starts, noisy_robot))
 
 # %% [markdown]
-# Hardly a difference: the simulator's values taught the robot *that* pressing down and
-# stroking on the ground pay, but its gait is wrong for this body, and unlearning it costs
-# about as much as learning from scratch. A simulator helps as much as it resembles the
-# robot — calibrating it on a measured table (lesson 01) is what narrows the gap.
-#
-# The robot also kept a record of every reward it reported — its own reward table, like
-# the Teachingbox editor filled in live:
-
-# %%
-print(cl.lessons.reward_table(robot.observed_gridworld()))
+# Compare with your prediction. "Holds best from" is the median step after which the
+# greedy gait was the robot's best one for good. A simulator helps as much as it resembles
+# the robot; this one was fitted to this robot's table. What if the robot changes?
 
 # %% [markdown]
 # Always close the port when done (the next program that wants the robot needs it):
@@ -190,7 +195,58 @@ virtual.stop()
 print("closed")
 
 # %% [markdown]
-# ## 6. The dashboard's robot switch
+# ## 6. Calibrate your simulator
+#
+# Your lab's robot is not the paper's: here it walks on a slippery floor (every move that
+# pushes the body forward earns half, every move that pulls it back costs half as much
+# again). Connect it, and walk the simulator's plan on it, greedily, learning off:
+
+# %%
+slippery = cl.lessons.slippery_floor(cl.recorded_robot())
+other = cl.VirtualRobot(slippery, transport="tcp", move_time=0, seed=1).start()
+robot2 = cl.CrawlerRobot(other.url, baudrate=19200)
+robot2.reset()
+
+
+def planned_on(world):
+    """A Q-table holding the values value iteration plans on ``world``."""
+    table = cl.QTable(robot2)
+    table.values[:] = cl.lessons.finite(cl.value_iteration(world, gamma=lab["gamma"])[1])
+    return table
+
+
+walk = cl.Experiment(cl.Agent(cl.Greedy(planned_on(sim), seed=0)), robot2, steps=200, seed=0).run()
+print(f"the simulator's plan on the slippery robot: {walk.rewards[20:].mean():.2f} per step "
+      f"(its best gait: {cl.best_gait(slippery).reward_per_step:.2f})")
+
+# %% [markdown]
+# To fit the simulator to this robot, first let the robot measure its own table: 600
+# random moves, every reading written into the cell it came from (lesson 01). Then
+# `cl.fit_crawler(table)` searches the simulator's physical parameters — lengths, joint
+# ranges, grip — for the one whose table is closest to the measured one (system
+# identification). The search takes a minute or so; set `fit_now = True` to run it, or
+# keep the result of the same search made in advance (`cl.lessons.slippery_fit()`).
+
+# %%
+wander = cl.Experiment(cl.Agent(cl.RandomPolicy(seed=0)), robot2, steps=600, seed=0).run()
+measured = robot2.observed_gridworld()
+fit_now = False
+fitted = cl.fit_crawler(measured, seed=0).sim if fit_now else cl.lessons.slippery_fit()
+robot2.reset()
+walk = cl.Experiment(cl.Agent(cl.Greedy(planned_on(fitted), seed=0)), robot2, steps=200, seed=0).run()
+print(f"the fitted simulator's best gait: {cl.best_gait(fitted)}")
+print(f"its plan on the slippery robot:  {walk.rewards[20:].mean():.2f} per step")
+robot2.close()
+other.stop()
+
+# %% [markdown]
+# Compare the two lines: the same planner, the same robot — only the simulator changed.
+# Fitting does not make the simulator the robot (each move was read with noise, and the
+# simulator's physics has limits), but it narrows the reality gap where it matters: in
+# the gait the plan picks.
+
+# %% [markdown]
+# ## 7. The dashboard's robot switch
 #
 # The dashboard does all of this with one switch in its *Environment* tab:
 # **Simulation | Virtual robot | Serial robot**. Switching keeps the Q-table, so what was
@@ -205,7 +261,7 @@ print("closed")
 # ```
 #
 # Here the dashboard starts with the simulation-learned table, switches to the virtual
-# robot, evaluates greedily for 200 moves, then learns for 2000.
+# robot, evaluates greedily for 200 moves, then learns for 1000.
 
 # %% tags=["nbval-ignore-output"]
 saved = cl.QTable.load(cl.lessons.scratch_folder() / "simulation_q.npz", env=sim)
@@ -216,7 +272,7 @@ dashboard.evaluate_greedily()
 dashboard.run(200)
 dashboard.set_learning(True)
 dashboard.set_policy("ε-greedy")
-dashboard.run(2000)
+dashboard.run(1000)
 dashboard
 
 # %%
@@ -230,9 +286,10 @@ print("back to:", dashboard.environments.kind)
 #
 # - A robot is just another environment: the same agent, policy and learner work on the
 #   simulator, the virtual robot and the real one, over the same serial protocol.
-# - A policy learned in simulation runs on the robot at once — and here walks backwards:
-#   the reality gap.
-# - Learning on the robot corrects it; with a simulator this different from the robot,
-#   starting from its values is hardly better than starting from zero.
+# - A policy learned in a simulator fitted to the robot runs on the robot at once, with
+#   learning off; learning on the robot from the simulator's values then beats starting
+#   from scratch (the table over 40 seeds).
+# - A simulator that does not fit the robot plans gaits that do not work there; fitting
+#   it to the robot's measured table (`cl.fit_crawler`) narrows the reality gap.
 #
 # Next lesson: which learning algorithm learns the gait fastest?

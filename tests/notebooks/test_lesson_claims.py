@@ -205,20 +205,69 @@ def test_04_a_short_demonstration_lets_the_greedy_robot_find_the_best_gait(robot
 # --- lesson 05 ---------------------------------------------------------------------------
 
 
-def test_05_a_simulation_policy_walks_backwards_on_the_robot_and_learning_there_corrects_it(robot):
-    sim = cl.CrawlerSim(noise=1.0)
-    learned = cl.batch_run(sim, "q_learning", seeds=SEEDS[:40], steps=2000, alpha=0.5, gamma=0.9,
-                           epsilon=0.2)
-    sim_gaits = learned.greedy_gaits(sim)
-    assert np.mean([cycle_reward(robot, g.cells) < 0 for g in sim_gaits]) >= 0.8
-    kw = dict(steps=2000, alpha=0.5, gamma=0.9, epsilon=0.2)
-    corrected = [cl.batch_run(robot, "q_learning", seeds=[seed], Q0=learned.Q[i], **kw)
-                 for i, seed in enumerate(SEEDS[:40])]
-    forward = np.mean([r.greedy_gaits()[0].reward_per_step > 0 for r in corrected])
-    from_sim = np.mean([share_best(r) for r in corrected])
-    from_zero = share_best(cl.batch_run(robot, "q_learning", seeds=SEEDS[:40], **kw))
-    assert forward >= 0.9
-    assert abs(from_sim - from_zero) <= 0.25   # "hardly a difference"
+@pytest.fixture(scope="module")
+def sim_learned():
+    lab = cl.LAB_SETTINGS
+    sim = cl.CrawlerSim(noise=1.5)
+    return cl.batch_run(sim, lab["algorithm"], seeds=SEEDS[:40], steps=2000, alpha=lab["alpha"],
+                        gamma=lab["gamma"], epsilon=lab["epsilon"], initial=lab["initial"])
+
+
+def test_05_the_simulators_policy_walks_forward_on_the_robot_with_learning_off(robot, sim_learned):
+    """Set down in the cell where the simulator left off (the lesson's robot is in A1, where its
+    seed's table walks forward; from A0 some tables wander into cells they never learned)."""
+    walked = [cl.greedy_cycle(q, robot, start=int(s)).reward_per_step
+              for q, s in zip(sim_learned.Q, sim_learned.states)]
+    assert np.mean(np.array(walked) > 0) >= 0.9
+
+
+def test_05_learning_on_from_the_simulators_values_beats_scratch(sim_learned):
+    from crawlerlib.lessons import race
+
+    lab = cl.LAB_SETTINGS
+    noisy = cl.recorded_robot(noise=1.5)
+    settings = {"alpha": lab["alpha"], "epsilon": lab["epsilon"]}
+    kw = dict(seeds=SEEDS[:40], steps=1000, gamma=lab["gamma"])
+    prior = race.prior_entry(noisy, sim_learned.Q, **kw, **settings)
+    scratch = race.td_entry(noisy, lab["algorithm"], settings, initial=lab["initial"], **kw)
+    best = cl.best_gait(noisy).reward_per_step
+    assert prior.rewards.mean() > scratch.rewards.mean() + 0.5
+    near = [np.mean(e.gait_rewards[:, -1] >= 0.95 * best - 1e-9) for e in (prior, scratch)]
+    assert near[0] > near[1] + 0.2
+
+
+def slippery_measured():
+    slippery = cl.lessons.slippery_floor(cl.recorded_robot())
+    other = cl.VirtualRobot(slippery, transport="tcp", move_time=0, seed=1).start()
+    try:
+        robot2 = cl.CrawlerRobot(other.url, baudrate=19200)
+        robot2.reset()
+        cl.Experiment(cl.Agent(cl.RandomPolicy(seed=0)), robot2, steps=600, seed=0).run()
+        measured = robot2.observed_gridworld()
+        robot2.close()
+    finally:
+        other.stop()
+    return slippery, measured
+
+
+def planned_gait(world, on):
+    return cl.greedy_cycle(cl.value_iteration(world, gamma=cl.LAB_SETTINGS["gamma"])[1], on, start="A0")
+
+
+def test_05_the_stored_fit_fits_the_slippery_robot_and_its_plan_walks_forward_there():
+    slippery, measured = slippery_measured()
+    fitted = cl.lessons.slippery_fit()
+    valid = slippery.valid
+    error = np.abs(fitted.expected_rewards - measured.expected_rewards)[valid].mean()
+    assert error < 5.0                                            # ticks per move
+    assert planned_gait(cl.CrawlerSim(), slippery).reward_per_step < 0            # the default sim's plan
+    assert planned_gait(fitted, slippery).reward_per_step >= 0.9 * cl.best_gait(slippery).reward_per_step
+
+
+def test_05_fitting_again_gives_a_plan_that_walks_forward_on_the_slippery_robot():
+    slippery, measured = slippery_measured()
+    fitted = cl.fit_crawler(measured, seed=0).sim
+    assert planned_gait(fitted, slippery).reward_per_step > 0
 
 
 # --- lesson 06 ---------------------------------------------------------------------------
