@@ -24,6 +24,15 @@ pytest.importorskip("crawlerlib.worlds.crawler")
 LEARN = ["learn", "--sim", "--steps", "40", "--seed", "1", "--no-progress"]
 
 
+@pytest.fixture(autouse=True)
+def home(tmp_path, monkeypatch) -> Path:
+    """A home folder of the test's own: a rescued table never lands in the real one."""
+    folder = tmp_path / "home"
+    monkeypatch.setenv("HOME", str(folder))
+    monkeypatch.setenv("USERPROFILE", str(folder))
+    return folder
+
+
 def refused(capsys, *args) -> str:
     """Run the command line, expect argparse's exit 2, and return what it said."""
     with pytest.raises(SystemExit) as stop:
@@ -83,8 +92,8 @@ def test_an_unwritable_folder_is_refused_before_the_robot_is_connected(unwritabl
 
 
 def test_a_save_that_fails_during_the_run_is_rescued_and_the_cli_says_where(
-        tmp_path, monkeypatch, capsys):
-    full, home = tmp_path / "full", tmp_path / "home"
+        tmp_path, home, monkeypatch, capsys):
+    full = tmp_path / "full"
     full.mkdir()
     real_save = cl.QTable.save
 
@@ -94,7 +103,6 @@ def test_a_save_that_fails_during_the_run_is_rescued_and_the_cli_says_where(
         return real_save(self, path)
 
     monkeypatch.setattr(cl.QTable, "save", save)
-    monkeypatch.setenv("HOME", str(home))
     assert main([*LEARN, "--save", str(full / "q.npz")]) == 1
     err = capsys.readouterr().err
     rescued = sorted((home / "crawlerlib-rescued").glob("q-rescued-*.npz"))
