@@ -28,6 +28,7 @@ LEARN = ["learn", "--sim", "--steps", "40", "--seed", "1", "--no-progress"]
 def home(tmp_path, monkeypatch) -> Path:
     """A home folder of the test's own: a rescued table never lands in the real one."""
     folder = tmp_path / "home"
+    folder.mkdir()
     monkeypatch.setenv("HOME", str(folder))
     monkeypatch.setenv("USERPROFILE", str(folder))
     return folder
