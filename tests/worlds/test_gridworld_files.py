@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.worlds.gridworld_files import from_json, from_teachingbox_xml, to_teachingbox_xml
+from crawlerlib.worlds.gridworld_files import from_json, to_teachingbox_xml
 
 
 def _world():
