@@ -3,7 +3,8 @@
 # %% [markdown]
 # # Lesson 00 — Meet the crawler
 #
-# **Time:** about 30 minutes.
+# **Time:** about 30 minutes (states: 5, actions and the reward: 5, the human trainer: 10,
+# a gait: 10).
 #
 # **You will**
 # - meet the crawling robot: a body on wheels that pulls itself along with a two-joint arm;
@@ -111,13 +112,15 @@ history = run.run()
 for s, a, r in zip(history.state, history.action, history.reward):
     print(f"{sim.label(s)} {cl.Action(a).name:<5} reward {r:>4g}")
 print("total:", sum(history.reward), "ticks in", len(history), "moves")
+cycle = history.rewards[4:8]
+print(f"the repeated cycle A4 → B4 → B3 → A3 → A4: {' + '.join(f'({r:g})' for r in cycle)} = "
+      f"{cycle.sum():g} ticks in 4 moves, {cycle.mean():.2f} ticks per step")
 
 # %% [markdown]
-# After the four moves down, the same four moves repeat: A4 → B4 → B3 → A3 → A4. The
-# stroke on the ground A4 → B4 earns 10; lifting the arm off the ground (B4 → B3) lets the
-# body roll back 11; moving the forearm forward through the air (B3 → A3) costs nothing;
-# pressing the tip down again (A3 → A4) pushes the body 14 forward. Per cycle:
-# 10 − 11 + 0 + 14 = 13 ticks in 4 moves, **3.25 ticks per step**.
+# After the four moves down, the same four moves repeat: A4 → B4 → B3 → A3 → A4 — a
+# stroke on the ground (A4 → B4), lifting the arm (B4 → B3), moving the forearm forward
+# (B3 → A3) and pressing the tip down again (A3 → A4). Read each move's reward above:
+# which ones push the body forward, which pull it back? The last line adds up one cycle.
 #
 # In the dashboard you can do the same with buttons (or the keys W A S D) — it draws the
 # robot as it moves and fills in the rewards it sees. Choose the *Human trainer* tab and
@@ -142,20 +145,19 @@ dashboard
 #
 # ### Exercise 2 — find a forward gait
 #
-# Choose a start cell and a list of moves that comes back to it and earns **more than
-# 3.25 ticks per step** — better than the cycle above. Try things out with the dashboard
-# or `sim.step(...)` first. Hint: the tip only touches the ground in the bottom row, and
-# the rewards differ from column to column (`cl.lessons.reward_table(sim)` shows them
-# all — or wait for lesson 01).
+# Choose a start cell and a list of moves that comes back to it and earns **more per
+# step than the cycle above**. Try things out with the dashboard or `sim.step(...)`
+# first. Hint: the rewards differ from cell to cell (`cl.lessons.reward_table(sim)` shows
+# them all — or wait for lesson 01); a short cycle can be a good one.
 
 # %% tags=["exercise"]
 ### BEGIN SOLUTION: my_start, my_gait = "A0", ...
-my_start = "C3"
-my_gait = [cl.Action.DOWN, cl.Action.RIGHT, cl.Action.UP, cl.Action.LEFT]
+my_start = "A3"
+my_gait = [cl.Action.DOWN, cl.Action.UP]
 ### END SOLUTION
 
 # %%
-cl.lessons.check_gait(my_gait, sim, start=my_start, better_than=3.25)
+cl.lessons.check_gait(my_gait, sim, start=my_start, better_than=round(cycle.mean(), 2))
 
 # %% [markdown]
 # Here is the best gait of the simulated robot, found by a planning algorithm you will

@@ -3,8 +3,8 @@
 # %% [markdown]
 # # Lesson 01 — Model the rewards
 #
-# **Time:** about 45 minutes (exercise 1: 20, the contact map and the measured table: 10,
-# the recorded robot and exercise 2: 10, the simulator as a model: 5).
+# **Time:** about 45 minutes (exercise 1: 20, the contact map and the measured tables:
+# 10, the recorded robot and exercise 2: 10, the simulator as a model: 5).
 #
 # **You will**
 # - predict, from how the robot moves, which moves push it forward and which pull it back,
