@@ -127,16 +127,18 @@ def test_saving_onto_a_folder_is_a_clear_error(tmp_path):
     assert list(tmp_path.iterdir()) == [folder] and not list(folder.iterdir())
 
 
-def test_saving_onto_a_device_or_a_fifo_never_replaces_it(tmp_path):
+def test_saving_onto_a_fifo_or_through_a_link_to_one_never_replaces_it(tmp_path):
+    """The same check refuses a device; the test attacks only what it made itself (a FIFO
+    in its own folder), never a real device such as /dev/null."""
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
-    link = tmp_path / "null.npz"
-    link.symlink_to("/dev/null")
+    link = tmp_path / "q.npz"
+    link.symlink_to(fifo)
     for path in (fifo, link):
         with pytest.raises(OSError, match="is a device, FIFO or socket, not a file"):
             atomic_write_bytes(path, b"x")
-    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and stat.S_ISCHR(os.stat("/dev/null").st_mode)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["null.npz", "pipe"]
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and link.is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "q.npz"]
 
 
 def dead_pid() -> int:
