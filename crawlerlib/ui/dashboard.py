@@ -8,7 +8,8 @@ background thread (:class:`~crawlerlib.ui.runner.Runner`), so the notebook
 stays responsive; the pictures are redrawn at most 20 times a second.
 
 Tabs: *Policy* (ε-greedy with decay, Softmax, Greedy, Human trainer),
-*Algorithm* (Q-learning, SARSA, Q(λ), SARSA(λ), model-based value iteration;
+*Algorithm* (every learner of ``batch.ALGORITHMS``: Q-learning, SARSA, Expected SARSA, Q(λ),
+SARSA(λ); and model-based value iteration;
 the initial Q value), *Human trainer* (move buttons; the arrow keys and W A S D
 over the robot; record a demonstration and replay it into the learner),
 *Environment* (Simulation, Virtual robot, Serial robot, and the surface; the
@@ -18,6 +19,10 @@ Q-table stays, so a policy learned in simulation is tried on the robot) and
 Every button has a method: ``start()``, ``pause()``, ``step()``, ``reset()``,
 ``run(steps)`` (bounded and synchronous, for notebooks run without a
 browser), ``push(action)``, ``use_environment(kind)``, ``close()``.
+
+Behind the widgets is a :class:`~crawlerlib.ui.session.LearningSession`
+(``dashboard.session``): it holds the settings and the learning objects, and
+the widgets only show and change its settings (linked both ways) and draw.
 """
 
 from __future__ import annotations
@@ -25,20 +30,15 @@ from __future__ import annotations
 import threading
 import time
 import weakref
-from collections import deque
 
 import ipywidgets as widgets
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number
-from crawlerlib.learning.agent import Agent
+from crawlerlib._validate import check_choice, check_number
 from crawlerlib.learning.evaluation import greedy_cycle
-from crawlerlib.learning.experiment import Experiment, History
-from crawlerlib.learning.learners import QLambda, QLearning, Sarsa, SarsaLambda
-from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, NothingQueued, Softmax
-from crawlerlib.learning.qtable import QTable
+from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer
 from crawlerlib.ui import svg
-from crawlerlib.ui.editor import BestGaitCache, RewardEditor, check_q_table
+from crawlerlib.ui.editor import BestGaitCache, RewardEditor
 from crawlerlib.ui.environments import (
     BAUDRATES,
     FITTED,
@@ -47,34 +47,37 @@ from crawlerlib.ui.environments import (
     SERIAL,
     SIMULATION,
     VIRTUAL,
-    Environments,
     PoseDrawer,
     serial_ports,
 )
 from crawlerlib.ui.events import KeyArea
 from crawlerlib.ui.runner import Runner
+from crawlerlib.ui.session import (  # noqa: F401 - the dashboard's names since before the session
+    ALGORITHMS,
+    DECAYS,
+    FALLBACK_DEFAULTS,
+    HISTORY_LIMIT,
+    LAB_ALGORITHMS,
+    MODEL_BASED,
+    POLICIES,
+    RANGES,
+    VDBE_SIGMA,
+    WATCHING,
+    WITH_LAMBDA,
+    LearningSession,
+    check_environment,
+    lab_defaults,
+    make_learner,
+)
 from crawlerlib.worlds.actions import Action
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.labels import parse_cell
 
-POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer", "VDBE")
-#: Policies that also watch the steps (an observer of the agent as well as its policy).
-WATCHING = ("VDBE",)
-ALGORITHMS = ("Q-learning", "SARSA", "Q(λ)", "SARSA(λ)", "Model-based")
-WITH_LAMBDA = ("Q(λ)", "SARSA(λ)")
 #: The γ slider's stops: round values (a continuous slider lands on 0.504), and the far-sighted end.
 GAMMAS = tuple(round(0.05 * i, 2) for i in range(20)) + (0.97, 0.98, 0.99, 0.995, 0.999)
-#: The sliders' ranges; the constructor refuses a start value outside them (a slider would clamp it).
-RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
-          "temperature": (0.01, 100.0), "lam": (0.0, 1.0)}
-#: VDBE's σ to start with (Tokic 2010; the Teachingbox's default): a change of Q of about
-#: σ ticks counts as "still learning".
-VDBE_SIGMA = 1.0
 #: Steps per second the speed slider offers; 0 means as fast as possible.
 SPEEDS = (("1", 1), ("2", 2), ("5", 5), ("10", 10), ("20", 20), ("50", 50), ("100", 100),
           ("1000", 1000), ("max", 0))
-#: The dashboard keeps at most this many steps of the experiment's history (memory stays bounded).
-HISTORY_LIMIT = 50_000
 #: The tabs, in order.
 TABS = ("Policy", "Algorithm", "Human trainer", "Environment", "Files")
 #: What to try when learning gets stuck, shown under the speed slider.
@@ -82,53 +85,16 @@ STUCK_HINT = ("Stuck in a poor gait? Raise ε, or set initial Q to 20 (optimisti
               "and press Reset.")
 #: The same for the compact layout (less room).
 STUCK_HINT_SHORT = "Stuck in a poor gait? Raise ε, or initial Q 20 (Algorithm) and Reset."
-
-
 #: The dashboard's layouts: ``"full"`` (tabs and the live reward table beside the pictures) and
 #: ``"compact"`` (for a lecture: the pictures beside one short row of sliders, the rest folded).
 LAYOUTS = ("full", "compact")
-#: The lab's settings' algorithm names (``cl.LAB_SETTINGS``, as in ``batch_run``) → the dashboard's.
-LAB_ALGORITHMS = {"q_learning": "Q-learning", "sarsa": "SARSA", "q_lambda": "Q(λ)",
-                  "sarsa_lambda": "SARSA(λ)", "model_based": "Model-based"}
-#: The defaults where ``cl.LAB_SETTINGS`` is not there (an older crawlerlib).
-FALLBACK_DEFAULTS = {"algorithm": "Q-learning", "alpha": 0.5, "gamma": 0.9, "epsilon": 0.3, "initial": None}
-
-
-def lab_defaults() -> dict:
-    """The dashboard's starting settings: the lab's (``cl.LAB_SETTINGS``) where they exist."""
-    try:
-        from crawlerlib.learning.settings import LAB_SETTINGS
-    except ImportError:
-        return dict(FALLBACK_DEFAULTS)
-    defaults = dict(FALLBACK_DEFAULTS)
-    algorithm = LAB_ALGORITHMS.get(str(LAB_SETTINGS.get("algorithm")))
-    if algorithm is not None:
-        defaults["algorithm"] = algorithm
-    for key, (low, high) in (("alpha", RANGES["alpha"]), ("gamma", RANGES["gamma"]),
-                             ("epsilon", RANGES["epsilon"])):
-        value = LAB_SETTINGS.get(key)
-        if isinstance(value, (int, float)) and low <= value <= high:
-            defaults[key] = float(value)
-    if isinstance(LAB_SETTINGS.get("initial"), (int, float)):
-        defaults["initial"] = float(LAB_SETTINGS["initial"])
-    return defaults
-
-
-def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float):
-    """The learner (an agent observer) for an algorithm's name in :data:`ALGORITHMS`."""
-    if algorithm == "Q-learning":
-        return QLearning(Q, alpha, gamma)
-    if algorithm == "SARSA":
-        return Sarsa(Q, alpha, gamma)
-    if algorithm == "Q(λ)":
-        return QLambda(Q, alpha, gamma, lam)
-    if algorithm == "SARSA(λ)":
-        return SarsaLambda(Q, alpha, gamma, lam)
-    if algorithm == "Model-based":
-        from crawlerlib.learning.model_based import ModelBasedLearner
-
-        return ModelBasedLearner(Q, gamma=min(gamma, 0.999))
-    raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got {algorithm!r}")
+#: The session's settings each widget shows and changes (linked both ways).
+LINKED = {"policy_dropdown": "policy", "algorithm_dropdown": "algorithm", "alpha_slider": "alpha",
+          "gamma_slider": "gamma", "lambda_slider": "lam", "epsilon_slider": "epsilon",
+          "decay_dropdown": "decay", "decay_rate_slider": "decay_rate",
+          "decay_steps_slider": "decay_steps", "temperature_slider": "temperature",
+          "sigma_slider": "sigma", "initial_field": "initial", "episode_steps": "steps",
+          "learning_toggle": "learning"}
 
 
 def _default_env():
@@ -183,6 +149,9 @@ class LearningDashboard:
 
     _instances: dict[str, weakref.ref] = {}
 
+
+    _instances: dict[str, weakref.ref] = {}
+
     def __init__(self, env=None, *, Q=None, policy: str = "ε-greedy", algorithm: str | None = None,
                  alpha: float | None = None, gamma: float | None = None, epsilon: float | None = None,
                  temperature: float = 1.0, lam: float = 0.8, initial: float | None = None,
@@ -190,18 +159,15 @@ class LearningDashboard:
                  name: str = "LearningDashboard", virtual_options: dict | None = None,
                  layout: str = "full", font_scale: float = 1.0) -> None:
         env = _default_env() if env is None else env
-        lab = lab_defaults()
-        algorithm = lab["algorithm"] if algorithm is None else algorithm
-        alpha = lab["alpha"] if alpha is None else alpha
-        gamma = lab["gamma"] if gamma is None else gamma
-        epsilon = lab["epsilon"] if epsilon is None else epsilon
-        if initial is None and Q is None:
-            initial = lab["initial"]
-        _check_arguments(env, Q, policy=policy, algorithm=algorithm, initial=initial, steps=steps,
-                         speed=speed, seed=seed,
-                         values=dict(alpha=alpha, gamma=gamma, epsilon=epsilon,
-                                     temperature=temperature, lam=lam))
+        check_environment(env)
+        if speed is not None:
+            check_number("speed", speed, 0, 1000)
         check_choice("layout", layout, LAYOUTS)
+        # every setting is checked by the session, before any widget is built
+        self.session = LearningSession(env, Q=Q, policy=policy, algorithm=algorithm, alpha=alpha,
+                                       gamma=gamma, epsilon=epsilon, temperature=temperature, lam=lam,
+                                       initial=initial, steps=steps, seed=seed,
+                                       virtual_options=virtual_options)
         self.layout = layout
         self.font_scale = check_number("font_scale", font_scale, 0.5, 3.0)
         # the drawings' size (before the zoom): in the compact layout two of them side by side
@@ -210,51 +176,23 @@ class LearningDashboard:
         self._plot_height = 110 if layout == "compact" else 130
         self._close_previous(name)
         self.name = name
-        self.lock = threading.RLock()
-        self.environments = Environments(env, virtual_options=virtual_options)
-        if initial is None:
-            initial = Q.initial if Q is not None else 0.0
-        self.Q = Q if Q is not None else QTable(env, initial)
-        self.seed = seed
-        self.policies = {
-            "ε-greedy": EpsilonGreedy(self.Q, epsilon, seed=seed),
-            "Softmax": Softmax(self.Q, temperature, seed=None if seed is None else seed + 1),
-            "Greedy": Greedy(self.Q, seed=None if seed is None else seed + 2),
-            "Human trainer": HumanTrainer(self.Q, seed=None if seed is None else seed + 3),
-            "VDBE": self._new_vdbe(VDBE_SIGMA),
-        }
-        self.learner = make_learner(algorithm, self.Q, alpha=alpha, gamma=gamma, lam=lam)
-        self.agent = Agent(self.policies[policy])
-        self.agent.add_observer(self.learner)
-        if policy in WATCHING:
-            self.agent.add_observer(self.policies[policy])
-        self.rewards: deque = deque(maxlen=2000)
-        self.demonstration: History | None = None
-        self._recording = False
         self._best = BestGaitCache()
         self._poses = PoseDrawer(env.rows, env.cols)
         self._last_transition = None
         self._fresh = True  # nothing stepped since the start, a Reset or a switch of environment
         self._syncing = False
         self._message = ""  # the last event's line (HTML), shown after the state in the status line
-        self.fit = None  # the last Fit simulator result (cl.fit_crawler's FitResult)
-        self._robot_measured = None  # (table, counts) of the last robot used
         self._rate = (time.monotonic(), 0, None)  # (time, steps, steps per second) for the read-out
         self.editor = RewardEditor(GridWorld(env.rows, env.cols, max_steps=None), Q=self.Q, live=True,
                                    editing=False, zoom=self.font_scale)
-        self.experiment = self._new_experiment(env, steps)
-        self._build(policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed)
+        self.session.add_step_observer(self._on_step)
+        self._build(speed)
+        self.session.observe(self._on_session)
         self.runner = Runner(self._step_once, self.redraw, on_error=self._show_error,
                              on_state=self._on_runner_state, speed=speed or None, name=name)
         LearningDashboard._instances[name] = weakref.ref(self)
         self._closed = False
         self.redraw()
-
-    def _new_vdbe(self, sigma: float):
-        """A VDBE policy with every state's ε back at its start (after a Reset)."""
-        from crawlerlib.learning.vdbe import VDBE
-
-        return VDBE(self.Q, sigma=sigma, seed=None if self.seed is None else self.seed + 4)
 
     @classmethod
     def _close_previous(cls, name: str) -> None:
@@ -263,15 +201,26 @@ class LearningDashboard:
         if previous is not None:
             previous.close()
 
-    def _new_experiment(self, env, steps: int) -> Experiment:
-        experiment = Experiment(self.agent, env, episodes=10**9, steps=steps, seed=self.seed,
-                                history_limit=HISTORY_LIMIT)
-        experiment.add_step_observer(self._on_step)
-        return experiment
+    # --- the session's objects --------------------------------------------------------------
+
+    Q = property(lambda self: self.session.Q, doc="The Q-table learned into.")
+    agent = property(lambda self: self.session.agent, doc="The agent (policy and observers).")
+    learner = property(lambda self: self.session.learner, doc="The learner in use.")
+    experiment = property(lambda self: self.session.experiment, doc="The running experiment.")
+    policies = property(lambda self: self.session.policies, doc="The policy objects, by name.")
+    environments = property(lambda self: self.session.environments, doc="The simulation and the robots.")
+    rewards = property(lambda self: self.session.rewards, doc="The recent rewards (for the plot).")
+    demonstration = property(lambda self: self.session.demonstration, doc="The recorded demonstration.")
+    lock = property(lambda self: self.session.lock, doc="Take it to change the learning objects.")
+    seed = property(lambda self: self.session.seed, doc="The seed of the environment and the policies.")
+    fit = property(lambda self: self.session.fit, doc="The last Fit simulator result.")
 
     # --- widgets ----------------------------------------------------------------------------
 
-    def _build(self, policy, algorithm, alpha, gamma, epsilon, temperature, lam, initial, steps, speed):
+    def _build(self, speed):
+        s = self.session
+        policy, algorithm, alpha, gamma, epsilon = s.policy, s.algorithm, s.alpha, s.gamma, s.epsilon
+        temperature, lam, initial, steps = s.temperature, s.lam, s.initial, s.steps
         compact = self.layout == "compact"
         scale = self.font_scale
         label_width = (50 if compact else 100) * scale
@@ -303,14 +252,14 @@ class LearningDashboard:
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
         self.epsilon_slider = widgets.FloatSlider(value=epsilon, min=0, max=1, step=0.01,
                                                   description="ε", **slider)
-        self.decay_dropdown = widgets.Dropdown(options=("constant", "exponential", "linear"),
-                                               value="constant", description="ε decay")
-        self.decay_rate_slider = widgets.FloatLogSlider(value=0.01, base=10, min=-4, max=-0.5, step=0.1,
-                                                        description="decay rate", readout_format=".4f",
-                                                        **slider)
-        self.decay_steps_slider = widgets.IntSlider(value=1000, min=10, max=10_000, step=10,
+        self.decay_dropdown = widgets.Dropdown(options=DECAYS,
+                                               value=s.decay, description="ε decay")
+        self.decay_rate_slider = widgets.FloatLogSlider(value=s.decay_rate, base=10, min=-4, max=-0.5,
+                                                        step=0.1, description="decay rate",
+                                                        readout_format=".4f", **slider)
+        self.decay_steps_slider = widgets.IntSlider(value=s.decay_steps, min=10, max=10_000, step=10,
                                                     description="decay steps", **slider)
-        self.sigma_slider = widgets.FloatLogSlider(value=VDBE_SIGMA, base=10, min=-1, max=2, step=0.05,
+        self.sigma_slider = widgets.FloatLogSlider(value=s.sigma, base=10, min=-1, max=2, step=0.05,
                                                    description="VDBE σ", readout_format=".2f",
                                                    tooltip="how large a change of Q counts as still "
                                                            "learning (ticks)", **slider)
@@ -477,33 +426,21 @@ class LearningDashboard:
         for name, widget in named.items():
             widget.add_class(name)
 
+
     def _wire(self) -> None:
-        """Connect the widgets to the methods (each callback is one line)."""
+        """Link the setting widgets to the session and connect the buttons (each one line)."""
+        for widget_name, setting in LINKED.items():
+            self._link(getattr(self, widget_name), setting)
         self.start_button.on_click(lambda _: self.start())
         self.pause_button.on_click(lambda _: self.pause())
         self.step_button.on_click(lambda _: self._guard(self.step))
         self.reset_button.on_click(lambda _: self.reset())
         self.speed_slider.observe(lambda c: setattr(self.runner, "speed", c["new"] or None), "value")
-        self.learning_toggle.observe(lambda c: self.set_learning(c["new"]), "value")
-        self.episode_steps.observe(lambda c: setattr(self.experiment, "steps", c["new"]), "value")
-        self.policy_dropdown.observe(lambda c: self._guard(self.set_policy, c["new"]), "value")
-        self.epsilon_slider.observe(lambda c: self._guard(self._set_epsilon, c["new"]), "value")
-        self.decay_dropdown.observe(lambda c: self._guard(self._set_policy_value, "decay", c["new"]), "value")
-        self.decay_rate_slider.observe(lambda c: self._guard(self._set_policy_value, "decay_rate", c["new"]),
-                                       "value")
-        self.decay_steps_slider.observe(
-            lambda c: self._guard(self._set_policy_value, "decay_steps", c["new"]), "value")
-        self.temperature_slider.observe(lambda c: self._guard(self._set_temperature, c["new"]), "value")
-        self.sigma_slider.observe(lambda c: self._guard(self._set_sigma, c["new"]), "value")
         self.evaluate_button.on_click(lambda _: self.evaluate_greedily())
-        self.algorithm_dropdown.observe(lambda c: self._guard(self.set_algorithm, c["new"]), "value")
-        for name, widget in (("alpha", self.alpha_slider), ("gamma", self.gamma_slider),
-                             ("lam", self.lambda_slider)):
-            widget.observe(lambda c, n=name: self._guard(self._set_learner_value, n, c["new"]), "value")
         for action, button in self.move_buttons.items():
             button.on_click(lambda _, a=action: self._guard(self.push, a))
         self.greedy_button.on_click(lambda _: self._guard(self.push, "greedy"))
-        self.record_toggle.observe(lambda c: self.record(c["new"]), "value")
+        self.record_toggle.observe(lambda c: None if self._syncing else self.record(c["new"]), "value")
         self.replay_button.on_click(lambda _: self._guard(self.replay_demonstration))
         self.environment_buttons.observe(self._on_environment_button, "value")
         self.surface_buttons.observe(
@@ -513,21 +450,60 @@ class LearningDashboard:
             lambda _: self._guard(self.use_environment, SERIAL, port=self.port_dropdown.value,
                                   baudrate=self.baud_dropdown.value))
         self.disconnect_button.on_click(lambda _: self._guard(self.use_environment, SIMULATION))
-        self.initial_field.observe(lambda c: self._guard(self.set_initial, c["new"]), "value")
         self.save_q_button.on_click(lambda _: self._guard(self.save_q, self.q_path_field.value))
         self.load_q_button.on_click(lambda _: self._guard(self.load_q, self.q_path_field.value))
         self.fit_button.on_click(lambda _: self._guard(self.fit_simulator, wait=False))
 
+    def _link(self, widget, setting: str) -> None:
+        """A widget shows a session setting and sets it (the session is the source of truth);
+        a value the session refuses shows in the status line and the widget goes back."""
+
+        def to_session(change) -> None:
+            if self._syncing:
+                return
+            try:
+                setattr(self.session, setting, change["new"])
+            except Exception as error:  # noqa: BLE001 - every error a student causes must be visible
+                self._show_error(error)
+                self._sync(widget, getattr(self.session, setting))
+
+        widget.observe(to_session, "value")
+        self.session.observe(lambda change: self._sync(widget, change["new"]), setting)
+
+    def _on_session(self, change) -> None:
+        """The session changed a setting or had an event: update what depends on it."""
+        name = change["name"]
+        if name == "message":
+            self._say(change["new"])
+        elif name in ("reset", "environment"):
+            with self.lock:
+                if name == "environment":
+                    self._poses = PoseDrawer(change["new"].rows, change["new"].cols)
+                self._last_transition = None
+                self._fresh = True
+                self._rate = (time.monotonic(), 0, None)
+                self._poses.begin_episode()
+                self.editor.clear_live()  # a new start, or a new body: its reward table starts empty
+        elif name == "recording":
+            self._sync(self.record_toggle, change["new"])
+            self._show_demonstration()
+        elif name == "learning":
+            self.learning_toggle.description = "Learning on" if change["new"] else "Learning off"
+            self.learning_toggle.button_style = "" if change["new"] else "danger"
+        if name in ("policy", "algorithm", "learning", "initial", "reset", "environment", "surface"):
+            self._update_enabled()
+            self.redraw()
+
     def _update_enabled(self) -> None:
         """Grey out the sliders that do nothing with the current policy and algorithm."""
-        policy, algorithm = self.policy_dropdown.value, self.algorithm_dropdown.value
+        policy, algorithm = self.session.policy, self.session.algorithm
         epsilon_widgets = (self.epsilon_slider, self.decay_dropdown, self.decay_rate_slider,
                            self.decay_steps_slider)
         for widget in epsilon_widgets:
             widget.disabled = policy != "ε-greedy"
         self.temperature_slider.disabled = policy != "Softmax"
         self.sigma_slider.disabled = policy != "VDBE"
-        self.alpha_slider.disabled = algorithm == "Model-based"
+        self.alpha_slider.disabled = algorithm == MODEL_BASED
         self.lambda_slider.disabled = algorithm not in WITH_LAMBDA
         serial = self.environment_buttons.value == SERIAL
         # port and baud rate only for the serial robot; Connect only when there is one to connect
@@ -542,8 +518,8 @@ class LearningDashboard:
         return bundle
 
     def __repr__(self) -> str:
-        return (f"LearningDashboard({self.environments.kind}, {self.algorithm_dropdown.value}, "
-                f"{self.policy_dropdown.value}, {self.experiment.total_steps} steps)")
+        return (f"LearningDashboard({self.environments.kind}, {self.session.algorithm}, "
+                f"{self.session.policy}, {self.experiment.total_steps} steps)")
 
     # --- messages ---------------------------------------------------------------------------
 
@@ -578,13 +554,13 @@ class LearningDashboard:
             return "pausing … (the last step is still running)"
         policy, steps = self.agent.policy, self.experiment.total_steps
         where = self.environments.kind.lower()
-        if isinstance(policy, HumanTrainer) and not policy.queue:
+        if self.session.waiting:
             return f"waiting for your move (step {steps})"
         if not self.learning:
             doing = ("evaluating greedily (learning off)" if isinstance(policy, Greedy)
-                     else f"acting {self.policy_dropdown.value}, learning off")
+                     else f"acting {self.session.policy}, learning off")
         else:
-            doing = f"learning ({self.policy_dropdown.value}, {self.algorithm_dropdown.value})"
+            doing = f"learning ({self.session.policy}, {self.session.algorithm})"
         if state == "running":
             return f"{doing} in the {where} …"
         if steps == 0:
@@ -649,23 +625,10 @@ class LearningDashboard:
         return taken
 
     def _step_once(self):
-        """One step of the experiment, under the lock; ``None`` when the human trainer waits."""
-        with self.lock:
-            policy = self.agent.policy
-            human = isinstance(policy, HumanTrainer)
-            if human and not policy.queue:
-                record = None  # nothing to do until a move is pushed
-            else:
-                try:
-                    record = self.experiment.step()
-                except NothingQueued:
-                    record = None  # every queued move was impossible: wait for the next push
-        if human and policy.skipped:
-            names = ", ".join(Action(a).name for a in policy.skipped)
-            policy.skipped.clear()
-            self._say(f"skipped {names}: not possible from {self.env.label(self.env.state)}")
+        """One step of the session; ``None`` (after a short wait) when the human trainer waits."""
+        record = self.session.step()
         if record is None:
-            time.sleep(0.02)
+            time.sleep(0.02)  # the runner asks again soon: no busy loop while nobody moves
         return record
 
     def _on_step(self, experiment, record) -> None:
@@ -675,35 +638,13 @@ class LearningDashboard:
         if record.step == 1:
             self._poses.begin_episode()
         self._poses.advance(0.0 if transition.info.get("invalid_action") else transition.reward)
-        self.rewards.append(float(transition.reward))
         self.editor.record(transition, redraw=False)
         self._last_transition = transition
-        if self._recording and self.demonstration is not None:
-            self.demonstration.append(record.episode, transition, record.td_error,
-                                      getattr(self.agent.policy, "epsilon", np.nan))
 
     def reset(self) -> None:
         """Pause and forget everything learned: Q back to its initial value, a fresh episode."""
         self.runner.pause()
-        with self.lock:
-            self.Q.reset(float(self.initial_field.value))
-            for policy in self.policies.values():
-                if isinstance(policy, HumanTrainer):
-                    policy.clear()
-            self.policies["ε-greedy"].restart_decay(self.epsilon_slider.value)
-            vdbe = self._new_vdbe(self.sigma_slider.value)  # every state's ε back at its start
-            in_use = self.agent.policy is self.policies["VDBE"]
-            self.policies["VDBE"] = vdbe
-            if in_use:
-                self._use_policy(vdbe)
-            self._replace_learner(self.algorithm_dropdown.value)
-            self.experiment = self._new_experiment(self.environments.env, self.episode_steps.value)
-            self.rewards.clear()
-            self._last_transition = None
-            self._fresh = True
-            self._rate = (time.monotonic(), 0, None)
-            self._poses.begin_episode()
-            self.editor.clear_live()
+        self.session.reset()
         self._say("reset: everything learned is forgotten")
         self.redraw()
 
@@ -714,7 +655,7 @@ class LearningDashboard:
         self._closed = True
         self.runner.stop()
         try:
-            self.environments.close()
+            self.session.close()
         finally:
             self.widget.close()
 
@@ -725,94 +666,29 @@ class LearningDashboard:
         return self.agent.policy
 
     def set_policy(self, name: str) -> None:
-        """Act with another policy (its parameters come from its sliders)."""
-        if name not in self.policies:
-            raise ValueError(f"policy must be one of {', '.join(POLICIES)}, got {name!r}")
-        with self.lock:
-            self._use_policy(self.policies[name])
-        self._sync(self.policy_dropdown, name)
-        self._update_enabled()
-        self.redraw()
-
-    def _use_policy(self, policy) -> None:
-        """Act with ``policy`` (under the lock); a policy that watches the steps (VDBE) is an
-        observer only while it is in use."""
-        old = self.agent.policy
-        if old in self.agent.observers:
-            self.agent.remove_observer(old)
-        self.agent.policy = policy
-        if policy is self.policies["VDBE"]:
-            self.agent.add_observer(policy)
-        self.agent.forget_next_action()  # the new policy chooses the next action itself
-
-    def _set_sigma(self, value: float) -> None:
-        self.policies["VDBE"].sigma = value
-
-    def _set_epsilon(self, value: float) -> None:
-        self.policies["ε-greedy"].restart_decay(value)  # a linear decay starts again from the new ε
-
-    def _set_policy_value(self, name: str, value) -> None:
-        setattr(self.policies["ε-greedy"], name, value)
-
-    def _set_temperature(self, value: float) -> None:
-        self.policies["Softmax"].temperature = value
+        """Act with another policy (``session.policy = name``; its parameters are the session's)."""
+        self.session.policy = name
 
     def set_algorithm(self, name: str) -> None:
         """Learn with another algorithm from now on (the Q-table stays)."""
-        with self.lock:
-            self._replace_learner(name)
-        self._sync(self.algorithm_dropdown, name)
-        self._update_enabled()
-
-    def _replace_learner(self, name: str) -> None:
-        learner = make_learner(name, self.Q, alpha=self.alpha_slider.value, gamma=self.gamma_slider.value,
-                               lam=self.lambda_slider.value)
-        if self.learner in self.agent.observers:
-            self.agent.remove_observer(self.learner)
-            self.agent.add_observer(learner)
-            self.agent.forget_next_action()
-        self.learner = learner
+        self.session.algorithm = name
 
     def set_initial(self, value: float) -> None:
         """The Q-table's initial value: used at once if nothing was learned yet, else after Reset."""
-        if np.all(self.Q.values == self.Q.initial):  # nothing learned yet
-            with self.lock:
-                self.Q.reset(float(value))
-            self._say(f"every Q-value starts at {value:g}")
-            self.redraw()
-        else:
-            self._say(f"the initial Q-value {value:g} is used after Reset; what was learned stays")
-
-    def _set_learner_value(self, name: str, value: float) -> None:
-        if name == "gamma" and self.algorithm_dropdown.value == "Model-based":
-            value = min(value, 0.999)
-        if hasattr(self.learner, name):
-            setattr(self.learner, name, value)
+        self.session.initial = value
 
     def set_learning(self, on: bool) -> None:
         """Learning on: the learner watches every step; off: the agent only acts."""
-        with self.lock:
-            watching = self.learner in self.agent.observers
-            if on and not watching:
-                self.agent.add_observer(self.learner)
-                if hasattr(self.learner, "begin_episode"):
-                    self.learner.begin_episode()  # no traces from before the pause in learning
-            elif not on and watching:
-                self.agent.remove_observer(self.learner)
-            self.agent.forget_next_action()
-        self._sync(self.learning_toggle, bool(on))
-        self.learning_toggle.description = "Learning on" if on else "Learning off"
-        self.learning_toggle.button_style = "" if on else "danger"
+        self.session.learning = bool(on)
         self.redraw()
 
     @property
     def learning(self) -> bool:
-        return self.learner in self.agent.observers
+        return self.session.learning
 
     def evaluate_greedily(self) -> None:
         """Greedy policy and learning off: what has the robot learned? (Then switch learning on again.)"""
-        self.set_learning(False)
-        self.set_policy("Greedy")
+        self.session.evaluate_greedily()
         self._say("press Start to watch what was learned; switch learning on again afterwards")
 
     def _sync(self, widget, value) -> None:
@@ -828,9 +704,7 @@ class LearningDashboard:
 
     def push(self, action) -> None:
         """Queue a move for the human trainer (switching to it) and, when paused, take it now."""
-        if self.policy_dropdown.value != "Human trainer":
-            self.set_policy("Human trainer")
-        self.policies["Human trainer"].push(action)
+        self.session.push(action)
         if not self.runner.running:
             self.step()
 
@@ -840,27 +714,18 @@ class LearningDashboard:
 
     def record(self, on: bool = True) -> None:
         """Start (or stop) recording a demonstration: every step from now on is kept."""
-        with self.lock:
-            if on and not self._recording:
-                self.demonstration = History()
-            self._recording = bool(on)
-        self._sync(self.record_toggle, bool(on))
-        self._show_demonstration()
+        self.session.record(bool(on))
 
     def replay_demonstration(self) -> int:
         """Let the learner learn from the recorded demonstration again; returns its length."""
-        if self.demonstration is None or len(self.demonstration) == 0:
-            raise ValueError("no demonstration recorded yet: press Record, make some moves, "
-                             "press Record again")
-        with self.lock:
-            count = self.demonstration.replay_into(self.learner)
-        self._say(f"replayed {count} demonstrated steps into the {self.algorithm_dropdown.value} learner")
+        count = self.session.replay()
+        self._say(f"replayed {count} demonstrated steps into the {self.session.algorithm} learner")
         self.redraw()
         return count
 
     def _show_demonstration(self) -> None:
         length = 0 if self.demonstration is None else len(self.demonstration)
-        state = "recording · " if self._recording else ""
+        state = "recording · " if self.session.recording else ""
         self.demo_label.value = f"{state}demonstration: {length} steps"
 
     # --- environments and files -------------------------------------------------------------
@@ -890,18 +755,7 @@ class LearningDashboard:
         self.runner.pause()
         self.environment_status.value = f"switching to {svg.escape(kind)} …"
         try:
-            with self.lock:
-                self._remember_robot()
-                env = self.environments.use(kind, port=port, baudrate=baudrate)
-                if (env.rows, env.cols) != (self.Q.rows, self.Q.cols):
-                    self.environments.disconnect()
-                    raise ValueError(f"the {kind} is {env.rows} × {env.cols} but the Q-table is "
-                                     f"{self.Q.rows} × {self.Q.cols}")
-                self.experiment.set_env(env)
-                self._poses = PoseDrawer(env.rows, env.cols)
-                self._last_transition = None
-                self._fresh = True
-                self.editor.clear_live()  # a new body: its reward table starts empty
+            env = self.session.use_environment(kind, port=port, baudrate=baudrate)
         except Exception as error:
             self.environment_status.value = svg.error_html(error)
             self._sync(self.environment_buttons, self.environments.kind)
@@ -929,8 +783,7 @@ class LearningDashboard:
 
     def set_surface(self, surface: str) -> None:
         """Put the simulated or the virtual robot on ``"tar"`` or ``"grass"`` (learning goes on)."""
-        with self.lock:
-            self.environments.set_surface(surface)
+        self.session.set_surface(surface)
         self._sync(self.surface_buttons, surface)
         self._say(f"the {self.environments.kind.lower()} is on {surface} now: its best gait changes, "
                   f"learning goes on")
@@ -938,25 +791,14 @@ class LearningDashboard:
 
     @property
     def env(self):
-        return self.experiment.env
+        return self.session.env
 
     # --- fitting the simulator to the robot -------------------------------------------------
 
-    def _remember_robot(self) -> None:
-        """Keep what the robot in use has measured (for Fit simulator after switching away)."""
-        data = _measurements(self.env)
-        if data is not None and data[1].sum() > 0:
-            self._robot_measured = data
-
     def robot_measurements(self):
-        """``(table, counts)`` measured on the robot in use (or the last one used): the mean
-        reward of every move ``(rows, cols, 4)``, NaN where never tried, and how often each
-        move was tried; ``None`` if no robot has measured anything yet."""
-        with self.lock:
-            data = _measurements(self.env)
-        if data is not None and data[1].sum() > 0:
-            return data
-        return self._robot_measured
+        """``(table, counts)`` measured on the robot in use (or the last one used); see
+        :meth:`LearningSession.robot_measurements`."""
+        return self.session.robot_measurements()
 
     def fit_simulator(self, *, wait: bool = True, seed: int | None = None):
         """Fit the simulator to the robot's measured table (``cl.fit_crawler``), and offer it in
@@ -1002,9 +844,7 @@ class LearningDashboard:
 
     def _offer_fit(self, result) -> None:
         """Make a fit's simulator a choice of the Environment tab."""
-        with self.lock:
-            self.fit = result
-            self.environments.fitted = result.sim
+        self.session.offer_fit(result)
         options = KINDS + (FITTED,)
         if tuple(self.environment_buttons.options) != options:
             current = self.environment_buttons.value
@@ -1019,17 +859,15 @@ class LearningDashboard:
             "<br>Choose <b>Fitted simulation</b> in the Environment tab to learn in it.")
         self._say("the simulator is fitted to the robot: 'Fitted simulation' in the Environment tab")
 
+
     def save_q(self, path) -> None:
         """Save the Q-table (``.npz``)."""
-        with self.lock:
-            written = self.Q.save(path)
+        written = self.session.save(path)
         self._say(f"Q-table saved to {written}")
 
     def load_q(self, path) -> None:
         """Load a Q-table into this one (same grid size); learning goes on from it."""
-        loaded = QTable.load(path, self.env)
-        with self.lock:
-            self.Q.values[...] = loaded.values
+        self.session.load(path)
         self._say(f"Q-table loaded from {path}")
         self.redraw()
 
@@ -1065,7 +903,7 @@ class LearningDashboard:
             button.disabled = not possible[action]
             button.tooltip = "" if possible[action] else "not possible from here (a border or a wall)"
         self._refresh_status()
-        if self._recording or self.demonstration is not None:
+        if self.session.recording or self.demonstration is not None:
             self._show_demonstration()
 
     def _draw_gaits(self, learned, best, measured: bool) -> None:
@@ -1099,18 +937,6 @@ class LearningDashboard:
         return (f"<b>step {experiment.total_steps}</b> · episode {experiment.episode + 1}, "
                 f"step {experiment.step_in_episode}{speed}{epsilon}{waiting}")
 
-
-def _measurements(env):
-    """``(table (rows, cols, 4) with NaN where never tried, counts)`` of a robot, else ``None``."""
-    counts = getattr(env, "move_counts", None)
-    sums = getattr(env, "reward_sums", None)
-    if counts is None or sums is None:
-        return None
-    counts = np.array(counts, dtype=np.int64).reshape(env.rows, env.cols, len(Action))
-    sums = np.asarray(sums, dtype=float).reshape(env.rows, env.cols, len(Action))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        table = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
-    return table, counts
 
 
 def _next_cell(env, fresh: bool) -> int:
@@ -1149,24 +975,6 @@ def _measured(gait, env) -> bool:
     return True
 
 
-def _check_arguments(env, Q, *, policy, algorithm, initial, steps, speed, seed, values) -> None:
-    """Refuse a wrong constructor argument before any widget is built (a slider would clamp it)."""
-    if not all(hasattr(env, name) for name in ("rows", "cols", "valid", "reset", "step")):
-        raise ValueError("env must be an environment to learn in, such as cl.CrawlerSim() or "
-                         f"cl.GridWorld(5, 5), got {env!r}")
-    check_choice("policy", policy, POLICIES)
-    check_choice("algorithm", algorithm, ALGORITHMS)
-    for name, value in values.items():
-        check_number(name, value, *RANGES[name])
-    if Q is not None:
-        check_q_table(Q, env)
-    if initial is not None:
-        check_number("initial", initial)
-    check_int("steps", steps, 1, 10**7)
-    if speed is not None:
-        check_number("speed", speed, 0, 1000)
-    if seed is not None:
-        check_int("seed", seed, 0)
 
 
 def _font_class(scale: float) -> str:

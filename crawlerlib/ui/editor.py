@@ -24,10 +24,10 @@ import numpy as np
 
 from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import best_gait, greedy_cycle
-from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui import svg
 from crawlerlib.ui.events import CellClicks
 from crawlerlib.ui.runner import Throttle
+from crawlerlib.ui.session import check_q_table  # noqa: F401 - the editor checks its Q with it
 from crawlerlib.worlds.actions import N_ACTIONS, Action
 from crawlerlib.worlds.gridworld import GridWorld, as_gridworld
 from crawlerlib.worlds.labels import cell_label, parse_cell
@@ -45,15 +45,6 @@ def _as_gridworld(world) -> GridWorld:
     if world is None:
         return GridWorld(5, 5)
     return as_gridworld(world)
-
-
-def check_q_table(Q, world) -> None:
-    """Refuse ``Q`` unless it is a QTable for a grid of ``world``'s size."""
-    if not isinstance(Q, QTable):
-        raise ValueError(f"Q must be a QTable (e.g. cl.QTable(env)), got {type(Q).__name__}")
-    if (Q.rows, Q.cols) != (world.rows, world.cols):
-        raise ValueError(f"Q is for a {Q.rows} × {Q.cols} world, this world is "
-                         f"{world.rows} × {world.cols}: make it with cl.QTable(env) for this env")
 
 
 class BestGaitCache:
