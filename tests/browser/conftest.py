@@ -398,7 +398,8 @@ def _failed(request) -> bool:
 
 @pytest.fixture
 def page(chromium, request):
-    """A fresh tab; on failure it saves a screenshot and prints the page's console errors."""
+    """A fresh tab; on failure a screenshot and the page's console errors are kept (see
+    pytest_runtest_makereport: taken while the test's servers still run)."""
     shot = SCREENSHOTS / f"failed-{request.node.name}.png"
     shot.unlink(missing_ok=True)
     page = chromium.new_page()
@@ -407,17 +408,25 @@ def page(chromium, request):
     page.on("console", lambda m: console.append(f"{m.type}: {m.text}") if m.type in ("error", "warning")
             else None)
     page.on("pageerror", lambda e: console.append(f"pageerror: {e}"))
+    request.node.browser_console = console
     try:
         yield page
     finally:
-        if _failed(request):
-            SCREENSHOTS.mkdir(exist_ok=True)
-            try:
-                page.screenshot(path=str(shot))
-            except Exception as exc:  # the page may be gone; the report matters more
-                console.append(f"(no failure screenshot: {exc})")
-            print("\n--- browser console ---\n" + "\n".join(console[-40:]))
         page.close()
+
+
+def _keep_failure(item, report) -> None:
+    """The failed test's page as it was (screenshot) and its console, before any teardown."""
+    page = item.funcargs.get("page")
+    if page is None or page.is_closed():
+        return
+    console = getattr(item, "browser_console", [])
+    SCREENSHOTS.mkdir(exist_ok=True)
+    try:
+        page.screenshot(path=str(SCREENSHOTS / f"failed-{item.name}.png"))
+    except Exception as exc:  # the page may be gone; the report matters more
+        console.append(f"(no failure screenshot: {exc})")
+    report.sections.append(("browser console", "\n".join(console[-40:])))
 
 
 @pytest.fixture
@@ -472,3 +481,5 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
     setattr(item, f"rep_{report.when}", report)
+    if report.when == "call" and report.failed:
+        _keep_failure(item, report)

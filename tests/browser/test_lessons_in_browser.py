@@ -117,7 +117,10 @@ def _open_lesson(open_notebook, path: str, frame: str = ".cl-robot svg .wheel"):
     started = time.perf_counter()
     nb = open_notebook(path)
     nb.run_all()
-    nb.page.locator(f".jp-OutputArea-output {frame}").first.wait_for(timeout=180_000)
+    # The first frame, or a traceback (Run All stops at a cell that raises): fail fast, with it.
+    nb.page.locator(f".jp-OutputArea-output {frame}, "
+                    "[data-mime-type='application/vnd.jupyter.error']").first.wait_for(timeout=180_000)
+    assert nb.errors() == [], f"{path} raised in the browser:\n" + "\n".join(nb.errors())[-3000:]
     first_frame = time.perf_counter() - started
     nb.wait_all_run()
     return nb, first_frame
