@@ -11,6 +11,8 @@ how docs/reliability.md counts the failures before the fixes).
 import io
 import json
 import os
+import subprocess
+import sys
 import threading
 import tracemalloc
 import zipfile
@@ -56,8 +58,6 @@ def peak_megabytes(call) -> float:
     tracemalloc.start()
     try:
         call()
-    except Exception:  # noqa: BLE001 - the caller checks the error separately
-        pass
     finally:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
@@ -117,10 +117,41 @@ def header_member(text: str) -> bytes:
 
 
 @pytest.mark.parametrize("kind", list(LOADERS))
-def test_a_link_to_dev_zero_is_refused_without_reading(tmp_path, kind):
+def test_a_link_to_a_device_is_refused_without_reading(tmp_path, kind):
     path = tmp_path / LOADERS[kind][2]
-    path.symlink_to("/dev/zero")
+    path.symlink_to("/dev/null")  # reads as empty: safe even if the check were gone
     assert peak_megabytes(lambda: refused(kind, path, "a device, not a regular file")) < 2
+
+
+DEV_ZERO_SCRIPT = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))  # a regression fails, not the machine
+sys.path.insert(0, sys.argv.pop(1))  # the crawlerlib the test imported
+import crawlerlib as cl
+from crawlerlib.learning.model_based import ModelBasedLearner
+loaders = [cl.QTable.load, lambda p: ModelBasedLearner.load_model(p, cl.QTable(cl.GridWorld(3, 4))),
+           cl.load_gridworld, cl.load_gridworld]
+for load, path in zip(loaders, sys.argv[1:]):
+    try:
+        load(path)
+        print("loaded")
+    except BaseException as error:
+        print(type(error).__name__, "device" in str(error) and path in str(error))
+"""
+
+
+def test_links_to_dev_zero_are_refused_without_reading(tmp_path):
+    """The review's attack: a .json linked to /dev/zero read until memory ran out. It runs in
+    a child process under a 4 GB address-space limit, so a regression fails this test only."""
+    paths = [tmp_path / LOADERS[kind][2] for kind in LOADERS]
+    for path in paths:
+        path.symlink_to("/dev/zero")
+    root = os.path.dirname(os.path.dirname(cl.__file__))
+    child = subprocess.run([sys.executable, "-c", DEV_ZERO_SCRIPT, root, *map(str, paths)],
+                           capture_output=True, text=True, check=False)
+    assert child.stdout.split("\n")[:4] == ["QTableFileError True", "ModelFileError True",
+                                             "GridWorldFileError True", "GridWorldFileError True"], \
+        child.stdout + child.stderr
 
 
 @pytest.mark.parametrize("kind", list(LOADERS))
@@ -174,7 +205,9 @@ def test_a_compressed_q_table_bomb_is_refused_by_its_header(tmp_path):
 @pytest.mark.parametrize("member, shape", [("counts", (12, 4, 10**9)), ("visits", (10**11, 4)),
                                            ("terminal", (10**12,))])
 def test_a_model_array_declared_too_big_costs_nothing(tmp_path, member, shape):
-    path = write_zip(tmp_path / "m.npz", model_members(**{member: npy(shape=shape, data=b"\0" * 64)}))
+    descr = "|b1" if member == "terminal" else "<f8"
+    path = write_zip(tmp_path / "m.npz",
+                     model_members(**{member: npy(descr=descr, shape=shape, data=b"\0" * 64)}))
     assert peak_megabytes(lambda: refused("model", path, f"{member} array does not fit")) < 2
 
 
