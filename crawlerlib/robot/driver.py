@@ -45,6 +45,7 @@ except ImportError:  # pragma: no cover - pyserial is in the project's dependenc
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.robot import protocol as wire
 from crawlerlib.robot.errors import (
+    CommandRefused,
     PortError,
     ProtocolError,
     RobotDisconnected,
@@ -312,6 +313,8 @@ class RobotLink:
                     f"(reset(), or link.query_state()).")
             try:
                 reply, clean = self._exchange(frame, wire.WALK_AND_RETURN, deadline)
+            except CommandRefused:
+                raise  # the robot did not move: where it is is known
             except ProtocolError as error:
                 if self.protocol_version == 2 and time.monotonic() < deadline:
                     raise self._with_state(error, deadline) from None
@@ -378,6 +381,8 @@ class RobotLink:
         self._request(wire.state_frame())
         try:
             reply, clean = self._read_reply(wire.GET_CURRENT_STATE, reply_deadline)
+        except CommandRefused:
+            raise  # a complete answer: nothing late can follow it
         except (RobotTimeout, ProtocolError):
             self._dirty = True
             raise
@@ -421,6 +426,8 @@ class RobotLink:
         self._request(frame)
         try:
             return self._read_reply(kind, deadline)
+        except CommandRefused:
+            raise  # a complete answer: nothing late can follow it
         except (RobotTimeout, ProtocolError):
             self._dirty = True
             raise
@@ -511,17 +518,23 @@ class RobotLink:
     def _refused(self, kind: int, nak: Nak):
         self.stats.protocol_errors += 1
         name = wire.COMMAND_NAMES[kind]
-        if nak.code == wire.NAK_IMPOSSIBLE_MOVE:
-            raise ProtocolError(
-                f"The robot refused {name} as an impossible move (NAK 0x04) and did not move: "
-                f"its joints' limits differ from this link's {self.rows} × {self.cols} grid.")
-        if nak.code == wire.NAK_BAD_CRC:
-            raise ProtocolError(
-                f"The robot received {name} damaged (NAK 0x01, bad CRC) and did not carry it out. "
-                f"Check the cable or radio link.")
-        raise ProtocolError(
-            f"The robot does not understand {name} (NAK 0x{nak.code:02X}, {nak.meaning}): is "
-            f"its firmware older than this driver?")
+        if nak.code == wire.NAK_IMPOSSIBLE_MOVE and kind == wire.SET_SERVO_POSITION:
+            message = ("The robot refused those servo settings (NAK 0x04) and kept its old ones: "
+                       "check the servo ids and the ranges its firmware allows "
+                       "(docs/hardware.md).")
+        elif nak.code == wire.NAK_IMPOSSIBLE_MOVE:
+            message = (f"The robot refused {name} as an impossible move (NAK 0x04) and did not "
+                       f"move: its joints' limits differ from this link's {self.rows} × "
+                       f"{self.cols} grid.")
+        elif nak.code == wire.NAK_BAD_CRC:
+            message = (f"The robot received {name} damaged (NAK 0x01, bad CRC) and did not carry "
+                       f"it out. Check the cable or radio link.")
+        else:
+            message = (f"The robot does not understand {name} (NAK 0x{nak.code:02X}, "
+                       f"{nak.meaning}): is its firmware older than this driver?")
+        error = CommandRefused(message)
+        error.code = nak.code
+        raise error
 
     def _read_v1(self, kind: int, deadline: float) -> tuple[Reply, bool]:
         """Read until a valid reply or ``deadline``: ``(reply, clean)``.

@@ -12,6 +12,7 @@ taught the learner nonsense.
     ├── PortError          the port could not be opened (busy, no permission, no such port)
     ├── RobotTimeout       no (complete) reply in time            (also a TimeoutError)
     ├── ProtocolError      a reply that breaks the protocol (garbage, corrupt, torn)
+    │   └── CommandRefused a v2 robot answered with a NAK and did not carry the command out
     └── RobotDisconnected  the line went away (cable, radio, server)   (also a ConnectionError)
 """
 
@@ -39,6 +40,19 @@ class ProtocolError(RobotError):
     """
 
     state = None
+
+
+class CommandRefused(ProtocolError):
+    """A v2 robot refused the command with a NAK and did not carry it out.
+
+    The exchange itself was complete (the NAK had the request's seq and a good
+    CRC), so the line is clean: the next command needs no wait for a quiet line.
+
+    Attributes:
+        code: the NAK's error code (see :data:`crawlerlib.robot.protocol.NAK_MEANINGS`).
+    """
+
+    code: int | None = None
 
 
 class RobotDisconnected(RobotError, ConnectionError):

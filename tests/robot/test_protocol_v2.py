@@ -10,7 +10,7 @@ from crawlerlib import Action
 from crawlerlib.robot import protocol
 from crawlerlib.robot.driver import RobotLink
 from crawlerlib.robot.environment import CrawlerRobot
-from crawlerlib.robot.errors import ProtocolError, RobotError
+from crawlerlib.robot.errors import CommandRefused, ProtocolError, RobotError
 from crawlerlib.robot.protocol import BadFrame, Command, FrameParser, Hello, Nak
 from crawlerlib.robot.virtual import Firmware, VirtualRobot
 
@@ -199,6 +199,18 @@ def test_a_nak_for_an_impossible_move_names_the_limits(virtual):
         with pytest.raises(ProtocolError, match="impossible move.*did not move"):
             link.walk(Action.LEFT)  # A3: the driver of an env would never send it
         assert link.query_state().cell == (3, 0)
+
+
+def test_a_nak_is_a_complete_answer_so_the_next_walk_needs_no_quiet_wait(virtual):
+    # A NAK has the request's seq and a good CRC: nothing late can follow it, so the link
+    # stays clean (before, it was marked failed: the next walk was refused until a state
+    # query, and that query first waited a whole timeout for a quiet line).
+    with RobotLink(virtual.url, timeout=TIMEOUT, protocol=2) as link:
+        with pytest.raises(CommandRefused) as refused:
+            link.walk(Action.LEFT)  # A3
+        assert refused.value.code == protocol.NAK_IMPOSSIBLE_MOVE
+        reply = link.walk(Action.RIGHT)
+        assert reply.cell == (3, 1) and link.stats.retries == 0
 
 
 def test_reconnecting_negotiates_again_and_seq_restarts(v2, virtual):
