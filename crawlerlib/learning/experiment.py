@@ -21,6 +21,8 @@ from crawlerlib.learning.agent import Agent, Transition
 from crawlerlib.learning.matching import check_agent_fits
 from crawlerlib.learning.policies import NothingQueued
 
+_NAN = float("nan")
+
 
 @dataclass
 class History:
@@ -134,8 +136,6 @@ class Experiment:
         self.episode = 0
         self.step_in_episode = 0
         self.total_steps = 0
-        #: The sum of every reward so far (also of the steps the history no longer keeps).
-        self.total_reward = 0.0
         self.episode_rewards: list[float] = []
         self._episode_reward = 0.0
         self._need_reset = True
@@ -162,6 +162,11 @@ class Experiment:
     def done(self) -> bool:
         """True when all episodes have been run."""
         return self.episode >= self.episodes
+
+    @property
+    def total_reward(self) -> float:
+        """The sum of every reward so far (also of the steps the history no longer keeps)."""
+        return float(sum(self.episode_rewards) + self._episode_reward)
 
     @property
     def paused(self) -> bool:
@@ -210,8 +215,7 @@ class Experiment:
             self.step_in_episode += 1
             self.total_steps += 1
             self._episode_reward += transition.reward
-            self.total_reward += transition.reward
-            epsilon = self.agent.policy.parameters().get("epsilon", np.nan)
+            epsilon = self.agent.policy.parameters().get("epsilon", _NAN)
             self.history.append(self.episode, transition, td_error, epsilon)
             record = StepRecord(self.episode, self.step_in_episode, transition, td_error)
             for callback in self.step_observers:
