@@ -4,7 +4,7 @@ Every function draws into the axes you give it (or a new figure's) and
 returns them, so a lesson can put several plots side by side and a test can
 look at what was drawn. Nothing here calls ``savefig`` or ``show``. These are
 figures, not animations: the live pictures of the widgets are SVG
-(:mod:`crawlerlib.ui.svg`), because matplotlib is too slow to draw every step
+(:mod:`crawlerlib.draw`), because matplotlib is too slow to draw every step
 and is not safe to use from the dashboard's background thread.
 
 - :func:`q_values` — four Q-values per cell and the greedy arrows (the paper's Fig. 4)
@@ -23,6 +23,10 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.collections import PolyCollection
 
+from crawlerlib.contracts import q_values as q_values_of
+from crawlerlib.draw.charts import running_average
+from crawlerlib.draw.grids import best_actions
+from crawlerlib.draw.robot import body_outline
 from crawlerlib.worlds.actions import ACTION_DELTAS, N_ACTIONS
 from crawlerlib.worlds.labels import column_letters
 
@@ -45,7 +49,7 @@ def _grid_of(world, Q=None) -> tuple[int, int]:
 
 
 def _values(Q) -> np.ndarray:
-    return np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    return np.asarray(q_values_of(Q), dtype=float)
 
 
 def _label_grid(ax, rows: int, cols: int) -> None:
@@ -61,14 +65,6 @@ def _label_grid(ax, rows: int, cols: int) -> None:
         ax.axhline(r - 0.5, color="#b0bec5", lw=0.8)
     for c in range(cols + 1):
         ax.axvline(c - 0.5, color="#b0bec5", lw=0.8)
-
-
-def _best(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Bool ``(S, 4)``: best possible actions; none where all possible actions are equal."""
-    candidates = np.where(valid, values, -np.inf)
-    best = valid & np.isclose(candidates, candidates.max(axis=1, keepdims=True), rtol=0, atol=1e-12)
-    undecided = (best.sum(1) == valid.sum(1)) & (valid.sum(1) > 1)
-    return best & ~undecided[:, None]
 
 
 def _valid(world, Q, values) -> np.ndarray:
@@ -137,7 +133,7 @@ def q_values(Q, world=None, *, ax=None, fmt=_short, fontsize: float | None = Non
         for a in np.flatnonzero(valid[s]):
             dx, dy = offsets[a]
             ax.text(c + dx, r + dy, fmt(values[s, a]), ha="center", va="center", fontsize=size)
-    best = _best(values, valid)
+    best = best_actions(values, valid)
     single = best & (best.sum(axis=1) == 1)[:, None]
     _arrows(ax, single, cols, 0.3, color="#0d47a1", width=0.012)
     _label_grid(ax, rows, cols)
@@ -172,7 +168,7 @@ def value_map(V, world, *, Q=None, ax=None, fmt: str = "{:.1f}", colorbar: bool 
                         color="white" if light[r, c] else "black")
     if Q is not None:
         valid = np.asarray(world.valid, dtype=bool).reshape(rows * cols, N_ACTIONS)
-        best = _best(_values(Q).reshape(rows * cols, N_ACTIONS), valid)
+        best = best_actions(_values(Q).reshape(rows * cols, N_ACTIONS), valid)
         terminal = np.asarray(getattr(world, "terminal", np.zeros((rows, cols), bool))).reshape(-1)
         _arrows(ax, best & ~terminal[:, None], cols, 0.36, color="white", edgecolor="black",
                 linewidth=0.4, width=0.012)
@@ -182,12 +178,9 @@ def value_map(V, world, *, Q=None, ax=None, fmt: str = "{:.1f}", colorbar: bool 
 
 
 def running_mean(values: Sequence[float], window: int) -> np.ndarray:
-    """The mean of the last ``window`` values at every step (fewer at the start)."""
-    v = np.asarray(values, dtype=float)
-    sums = np.cumsum(np.insert(v, 0, 0.0))
-    idx = np.arange(1, len(v) + 1)
-    start = np.maximum(idx - window, 0)
-    return (sums[idx] - sums[start]) / np.maximum(idx - start, 1)
+    """The mean of the last ``window`` values at every step (fewer at the start);
+    the same as the dashboard's curve (:func:`crawlerlib.draw.running_average`)."""
+    return running_average(values, window)
 
 
 def reward_per_step(rewards, *, ax=None, window: int = 20, best: float | None = None,
@@ -339,8 +332,6 @@ def pose_strip(poses, *, ax=None, spacing: float | None = None, every: int = 1):
             ``None`` draws every pose where its body really is, later ones darker.
         every: draw only every ``every``-th pose (and always the last).
     """
-    from crawlerlib.ui.svg import body_outline
-
     ax = _axes(ax, (8.0, 2.5))
     poses = list(poses)
     chosen = [p for i, p in enumerate(poses) if i % every == 0 or i == len(poses) - 1]

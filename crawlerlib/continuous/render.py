@@ -8,9 +8,10 @@ needs matplotlib (the matplotlib figures live in :mod:`crawlerlib.plots`).
 from __future__ import annotations
 
 import math
-from html import escape
 
 import numpy as np
+
+from crawlerlib import draw
 
 # Colours of the drawings, one place to change them.
 GROUND, CAR, FLAG, TRACK, CART, POLE, PUSH = ("#8d6e63", "#1565c0", "#c62828", "#616161",
@@ -19,14 +20,24 @@ GROUND, CAR, FLAG, TRACK, CART, POLE, PUSH = ("#8d6e63", "#1565c0", "#c62828", "
 TILING_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
                   "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 
-_MIN_X, _MAX_X, _GOAL = -1.2, 0.5, 0.5  # mountain car positions (as in mountain_car.py)
-_TRACK, _ANGLE = 2.4, math.radians(12.0)  # pole limits (as in pole.py)
+
+
+def _car():
+    """The mountain car's module, for its constants (it imports this one, so not at import time)."""
+    from crawlerlib.continuous import mountain_car
+
+    return mountain_car
+
+
+def _pole():
+    """The pole balancing module, for its limits (it imports this one, so not at import time)."""
+    from crawlerlib.continuous import pole
+
+    return pole
 
 
 def _svg(width: int, height: int, body: list[str], title: str) -> str:
-    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
-            f'viewBox="0 0 {width} {height}" role="img">'
-            f"<title>{escape(title)}</title>" + "".join(body) + "</svg>")
+    return draw.document(width, height, body, title)
 
 
 def _arrow(x: float, y: float, direction: int, length: float, colour: str) -> str:
@@ -46,26 +57,28 @@ def mountain_car_svg(position: float, velocity: float = 0.0, action: int | None 
 
     ``action`` (0 left, 1 none, 2 right) draws the push as an arrow.
     """
+    car = _car()
     margin = 20
 
     def to_px(x, y):
-        px = margin + (x - _MIN_X) / (_MAX_X - _MIN_X) * (width - 2 * margin)
+        px = margin + (x - car.MIN_POSITION) / (car.MAX_POSITION - car.MIN_POSITION) * (width - 2 * margin)
         py = height - margin - (y + 1.0) / 2.2 * (height - 2 * margin)
         return px, py
 
-    xs = np.linspace(_MIN_X, _MAX_X, 80)
+    xs = np.linspace(car.MIN_POSITION, car.MAX_POSITION, 80)
     hill = " ".join("{:.1f},{:.1f}".format(*to_px(x, math.sin(3 * x))) for x in xs)
-    left, bottom = to_px(_MIN_X, -1.0)
-    right, _ = to_px(_MAX_X, -1.0)
+    left, bottom = to_px(car.MIN_POSITION, -1.0)
+    right, _ = to_px(car.MAX_POSITION, -1.0)
     body = [f'<polygon points="{left:.1f},{height} {hill} {right:.1f},{height}" '
             f'fill="{GROUND}" fill-opacity="0.35" stroke="{GROUND}" stroke-width="2"/>']
-    fx, fy = to_px(_GOAL, math.sin(3 * _GOAL))
+    fx, fy = to_px(car.GOAL_POSITION, math.sin(3 * car.GOAL_POSITION))
     body.append(f'<line x1="{fx:.1f}" y1="{fy:.1f}" x2="{fx:.1f}" y2="{fy - 30:.1f}" '
                 f'stroke="{FLAG}" stroke-width="2"/><polygon points="{fx:.1f},{fy - 30:.1f} '
                 f'{fx - 16:.1f},{fy - 25:.1f} {fx:.1f},{fy - 20:.1f}" fill="{FLAG}"/>')
     cx, cy = to_px(position, math.sin(3 * position))
     # The car tilts with the hill; the slope 3 cos(3x) is rescaled to pixels.
-    pixels_per_height = (height - 2 * margin) / 2.2 / ((width - 2 * margin) / (_MAX_X - _MIN_X))
+    span = car.MAX_POSITION - car.MIN_POSITION
+    pixels_per_height = (height - 2 * margin) / 2.2 / ((width - 2 * margin) / span)
     slope = math.degrees(math.atan(-3 * math.cos(3 * position) * pixels_per_height))
     body.append(f'<g transform="translate({cx:.1f},{cy:.1f}) rotate({slope:.1f})">'
                 f'<rect x="-14" y="-16" width="28" height="10" rx="3" fill="{CAR}"/>'
@@ -80,9 +93,10 @@ def mountain_car_svg(position: float, velocity: float = 0.0, action: int | None 
 
 def mountain_car_text(position: float, velocity: float, width: int = 60) -> str:
     """One line: the valley from −1.2 to 0.5, the car ``o`` and the goal ``F``."""
+    car = _car()
     line = ["_"] * width
     line[-1] = "F"
-    at = round((position - _MIN_X) / (_MAX_X - _MIN_X) * (width - 1))
+    at = round((position - car.MIN_POSITION) / (car.MAX_POSITION - car.MIN_POSITION) * (width - 1))
     line[min(max(at, 0), width - 1)] = "o"
     return f"|{''.join(line)}|  x={position:+.3f} v={velocity:+.4f}\n"
 
@@ -96,15 +110,16 @@ def pole_svg(x: float, theta: float, action: int | None = None, *, width: int = 
     ``action`` (0 left, 1 right) draws the push as an arrow. The pole turns red
     beyond ±12°.
     """
+    pole = _pole()
     margin = 20
-    scale = (width - 2 * margin) / (2 * _TRACK + 1.0)  # pixels per metre
+    scale = (width - 2 * margin) / (2 * pole.TRACK_LIMIT + 1.0)  # pixels per metre
     track_y = height - 40
     cx = width / 2 + x * scale
     pole_length = 1.0 * scale  # the full pole, twice the half-length
     tip_x = cx + pole_length * math.sin(theta)
     tip_y = track_y - 20 - pole_length * math.cos(theta)
-    fallen = abs((theta + math.pi) % (2 * math.pi) - math.pi) > _ANGLE
-    limit_l, limit_r = width / 2 - _TRACK * scale, width / 2 + _TRACK * scale
+    fallen = abs((theta + math.pi) % (2 * math.pi) - math.pi) > pole.ANGLE_LIMIT
+    limit_l, limit_r = width / 2 - pole.TRACK_LIMIT * scale, width / 2 + pole.TRACK_LIMIT * scale
     body = [f'<line x1="{limit_l:.1f}" y1="{track_y}" x2="{limit_r:.1f}" y2="{track_y}" '
             f'stroke="{TRACK}" stroke-width="3"/>',
             f'<line x1="{limit_l:.1f}" y1="{track_y - 10}" x2="{limit_l:.1f}" '
@@ -126,7 +141,8 @@ def pole_svg(x: float, theta: float, action: int | None = None, *, width: int = 
 
 def pole_text(x: float, theta: float, width: int = 49) -> str:
     """Two lines: the pole's lean (``|`` upright, ``/`` or ``\\`` leaning) above the cart."""
-    at = round((x + _TRACK) / (2 * _TRACK) * (width - 1))
+    pole = _pole()
+    at = round((x + pole.TRACK_LIMIT) / (2 * pole.TRACK_LIMIT) * (width - 1))
     at = min(max(at, 0), width - 1)
     angle = (theta + math.pi) % (2 * math.pi) - math.pi
     lean = "|" if abs(angle) <= math.radians(4) else ("/" if angle > 0 else "\\")
@@ -196,8 +212,8 @@ def tile_coding_svg(coder, *, dims: tuple[int, int] = (0, 1), tilings=None, poin
     names = names or (f"state[{dx}]", f"state[{dy}]")
     font = 'font-family="sans-serif" font-size="11"'
     body.append(f'<text x="{(x0 + x1) / 2:.1f}" y="{height - 8}" text-anchor="middle" {font}>'
-                f"{escape(names[0])} ({low[0]:g} … {high[0]:g})</text>")
+                f"{draw.escape(names[0])} ({low[0]:g} … {high[0]:g})</text>")
     body.append(f'<text x="12" y="{(y0 + y1) / 2:.1f}" text-anchor="middle" {font} '
                 f'transform="rotate(-90 12 {(y0 + y1) / 2:.1f})">'
-                f"{escape(names[1])} ({low[1]:g} … {high[1]:g})</text>")
+                f"{draw.escape(names[1])} ({low[1]:g} … {high[1]:g})</text>")
     return _svg(width, height, body, f"{len(list(chosen))} tilings of {coder!r}")

@@ -4,13 +4,14 @@
 - :class:`ValueIterationStepper` — value iteration one sweep at a time (lesson 02).
 - :class:`LearningDashboard` — learning with live controls, views and the robot switch (lessons 03–05).
 
-The pictures come from :mod:`crawlerlib.ui.svg` (pure functions returning SVG
-strings, usable without ipywidgets); learning runs in a
+The pictures come from :mod:`crawlerlib.draw` (pure functions returning SVG
+strings, usable without ipywidgets); the settings and the learning objects of the
+dashboard live in a widget-free :class:`~crawlerlib.ui.session.LearningSession`; learning runs in a
 :class:`~crawlerlib.ui.runner.Runner` thread; keys and clicks on the drawings
 come through ipyevents (:mod:`crawlerlib.ui.events`). Built on stock ipywidgets
 and ipyevents, so the apps work in JupyterLab, Notebook 7, VS Code and Voilà
 (without ipyevents the buttons and drop-downs still work). The apps are
-imported on first use, so ``crawlerlib.ui.svg`` works without ipywidgets.
+imported on first use, so ``crawlerlib.ui.session`` works without ipywidgets.
 """
 
 from __future__ import annotations

@@ -34,10 +34,10 @@ import weakref
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib import draw
 from crawlerlib._validate import check_choice, check_number
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer
-from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor
 from crawlerlib.ui.environments import (
     BAUDRATES,
@@ -246,7 +246,7 @@ class LearningDashboard:
         self.counter = widgets.HTML(layout=widgets.Layout(min_height=line))
         self.status = widgets.HTML(layout=widgets.Layout(min_height=line))
         hint = (f'<div style="line-height:1.35;color:#616161">'
-                f'{svg.escape(STUCK_HINT_SHORT if compact else STUCK_HINT)}</div>')
+                f'{draw.escape(STUCK_HINT_SHORT if compact else STUCK_HINT)}</div>')
         self.hint = widgets.HTML(hint, layout=widgets.Layout(min_height=line))
         # Policy
         self.policy_dropdown = widgets.Dropdown(options=POLICIES, value=policy, description="policy")
@@ -532,11 +532,11 @@ class LearningDashboard:
             return None
 
     def _show_error(self, error: BaseException) -> None:
-        self._message = svg.error_html(f"{type(error).__name__}: {error}")
+        self._message = draw.error_html(f"{type(error).__name__}: {error}")
         self._refresh_status()
 
     def _say(self, message: str) -> None:
-        self._message = svg.escape(message)
+        self._message = draw.escape(message)
         self._refresh_status()
 
     def _on_runner_state(self, state: str) -> None:
@@ -568,7 +568,7 @@ class LearningDashboard:
         return f"paused at step {steps} · {doing}"
 
     def _refresh_status(self) -> None:
-        state = f"<b>{svg.escape(self.state_text())}</b>"
+        state = f"<b>{draw.escape(self.state_text())}</b>"
         self.status.value = state + (f" — {self._message}" if self._message else "")
 
     # --- running ----------------------------------------------------------------------------
@@ -753,18 +753,18 @@ class LearningDashboard:
         The run pauses (press Start to go on). Robot errors show in the status lines.
         """
         self.runner.pause()
-        self.environment_status.value = f"switching to {svg.escape(kind)} …"
+        self.environment_status.value = f"switching to {draw.escape(kind)} …"
         try:
             env = self.session.use_environment(kind, port=port, baudrate=baudrate)
         except Exception as error:
-            self.environment_status.value = svg.error_html(error)
+            self.environment_status.value = draw.error_html(error)
             self._sync(self.environment_buttons, self.environments.kind)
             self._update_enabled()
             self.redraw()
             raise
         self._sync(self.environment_buttons, self.environments.kind)
         self._sync(self.surface_buttons, self.environments.surface)
-        self.environment_status.value = svg.escape(self._where_text(baudrate))
+        self.environment_status.value = draw.escape(self._where_text(baudrate))
         self._say(f"{self.environments.kind}: the Q-table is kept. Press Start "
                   f"(Evaluate greedily first to see what was learned).")
         self._update_enabled()
@@ -820,7 +820,7 @@ class LearningDashboard:
         table, counts = data
         seed = (self.seed or 0) if seed is None else seed
         tried = int((counts > 0).sum())
-        self.fit_status.value = svg.escape(f"fitting the simulator to {tried} measured moves … "
+        self.fit_status.value = draw.escape(f"fitting the simulator to {tried} measured moves … "
                                            "(this can take a minute)")
         self.fit_button.disabled = True
 
@@ -832,7 +832,7 @@ class LearningDashboard:
                 self._offer_fit(result)
                 return result
             except Exception as error:
-                self.fit_status.value = svg.error_html(f"{type(error).__name__}: {error}")
+                self.fit_status.value = draw.error_html(f"{type(error).__name__}: {error}")
                 raise
             finally:
                 self.fit_button.disabled = False
@@ -855,7 +855,7 @@ class LearningDashboard:
             finally:
                 self._syncing = False
         summary = getattr(result, "_repr_html_", None)
-        self.fit_status.value = (summary() if summary is not None else svg.escape(str(result))) + (
+        self.fit_status.value = (summary() if summary is not None else draw.escape(str(result))) + (
             "<br>Choose <b>Fitted simulation</b> in the Environment tab to learn in it.")
         self._say("the simulator is fitted to the robot: 'Fitted simulation' in the Environment tab")
 
@@ -892,9 +892,9 @@ class LearningDashboard:
         speed = self.runner.speed
         duration = 0.0 if speed is None or speed > 10 else min(0.6, 0.8 / speed)
         if poses:
-            self.robot_view.value = svg.robot(poses, duration=duration, zoom=self.font_scale,
+            self.robot_view.value = draw.robot(poses, duration=duration, zoom=self.font_scale,
                                               note=_move_note(transition, fresh, tick), **self._size)
-        self.reward_plot.value = svg.reward_plot(rewards, steps=steps, zoom=self.font_scale,
+        self.reward_plot.value = draw.reward_plot(rewards, steps=steps, zoom=self.font_scale,
                                                  width=self._size["width"], height=self._plot_height)
         self._draw_gaits(learned, best, measured)
         self.editor.picture.value = editor_frame
@@ -914,7 +914,7 @@ class LearningDashboard:
                                     'best: not measured yet (the robot has not tried every move of a '
                                     'gait)</span>')
         elif show:
-            self.gait_view.value = svg.gait_bars(learned, best, zoom=self.font_scale,
+            self.gait_view.value = draw.gait_bars(learned, best, zoom=self.font_scale,
                                                  width=self._size["width"])
         self.gait_view.layout.visibility = "visible" if show else "hidden"
         self.hint.layout.visibility = "visible" if show and measured else "hidden"
@@ -955,7 +955,7 @@ def _move_note(transition, fresh: bool, tick: float) -> str:
     if transition.info.get("invalid_action"):
         return f"last move {name}: not possible from there"
     reward = float(transition.reward)
-    return f"last move {name}: {svg.number(reward)} ticks = {reward * tick:+.2f} cm"
+    return f"last move {name}: {draw.number(reward)} ticks = {reward * tick:+.2f} cm"
 
 
 def _measured(gait, env) -> bool:

@@ -22,9 +22,9 @@ import threading
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib import draw
 from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import best_gait, greedy_cycle
-from crawlerlib.ui import svg
 from crawlerlib.ui.events import CellClicks
 from crawlerlib.ui.runner import Throttle
 from crawlerlib.ui.session import check_q_table  # noqa: F401 - the editor checks its Q with it
@@ -242,7 +242,7 @@ class RewardEditor:
         try:
             method(*args)
         except (ValueError, OSError) as error:
-            self.status.value = svg.error_html(error)
+            self.status.value = draw.error_html(error)
 
     def _on_dropdown(self, change) -> None:
         if not self._filling and change["new"] is not None and change["new"] != self.selected:
@@ -312,7 +312,7 @@ class RewardEditor:
     def _changed(self, cell, message: str) -> None:
         if _label(cell, self.world) == self.selected:
             self._fill_fields()
-        self.status.value = svg.escape(message)
+        self.status.value = draw.escape(message)
         self.redraw()
         for callback in self.on_change:
             callback(self)
@@ -343,7 +343,7 @@ class RewardEditor:
         from crawlerlib.worlds.gridworld_files import save_gridworld
 
         written = save_gridworld(self.world, path)
-        self.status.value = svg.escape(f"saved {written}")
+        self.status.value = draw.escape(f"saved {written}")
 
     def _replace_world(self, world: GridWorld, message: str) -> None:
         with self._lock:
@@ -355,7 +355,7 @@ class RewardEditor:
         start = cell_label(*world.start)
         self.selected = start
         self.select(start)
-        self.status.value = svg.escape(message)
+        self.status.value = draw.escape(message)
         for callback in self.on_change:
             callback(self)
 
@@ -431,9 +431,9 @@ class RewardEditor:
             options = dict(selected=selected, current=self.current, gaits=gaits, cell=self.cell,
                            zoom=self.zoom, legend_lines=LEGEND_LINES, explain=self.editing)
             if self.view_buttons.value == "q" and self.Q is not None and not self.simple:
-                return svg.q_values(self.Q, self.world, **options)
+                return draw.q_values(self.Q, self.world, **options)
             observed = self.observed if self.live else None
-            return svg.reward_table(self.world, observed=observed, **options)
+            return draw.reward_table(self.world, observed=observed, **options)
 
     def redraw(self) -> None:
         """Draw the picture again (the widgets call this after every change)."""

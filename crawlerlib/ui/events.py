@@ -9,7 +9,7 @@ event there (no JupyterLab shortcut, no page scroll) and hands it to Python.
 - :class:`KeyArea` — arrow keys and W A S D on an area of the dashboard, with
   a line of text that says whether the area has the keys right now.
 - :class:`CellClicks` — a click on a drawn grid picks the cell under the pointer
-  (the geometry comes from :func:`crawlerlib.ui.svg.cell_at`, the same numbers
+  (the geometry comes from :func:`crawlerlib.ui.draw.cell_at`, the same numbers
   the drawing used).
 
 Both take plain event dictionaries (what ipyevents sends), so tests drive them
@@ -22,7 +22,7 @@ from collections.abc import Callable
 
 import ipywidgets as widgets
 
-from crawlerlib.ui import svg
+from crawlerlib import draw
 from crawlerlib.worlds.actions import Action
 
 #: Keys and what they do: a move, or ``"greedy"`` (one greedy move).
@@ -89,14 +89,14 @@ class KeyArea:
         if self.events is not None:
             self.events.on_dom_event(self.handle)
         else:
-            self.label.value = svg.escape("keys need ipyevents (pip install ipyevents); use the "
+            self.label.value = draw.escape("keys need ipyevents (pip install ipyevents); use the "
                                           "buttons of the Human trainer tab")
 
     def _label_text(self) -> str:
         if self.active:
-            text = f'<span style="color:#1565c0"><b>{svg.escape(HAS_KEYS)}</b></span>'
+            text = f'<span style="color:#1565c0"><b>{draw.escape(HAS_KEYS)}</b></span>'
         else:
-            text = f'<span style="color:#616161">{svg.escape(NO_KEYS)}</span>'
+            text = f'<span style="color:#616161">{draw.escape(NO_KEYS)}</span>'
         return f'<div style="line-height:1.35">{text}</div>'  # wraps without a widget's tall lines
 
     def handle(self, event: dict) -> None:
@@ -146,10 +146,10 @@ class CellClicks:
         rows, cols, cell = self.geometry()
         zoom = self.zoom
         shown = event.get("boundingRectWidth")
-        drawn = svg.grid_width(rows, cols, cell=cell) * zoom
+        drawn = draw.grid_width(rows, cols, cell=cell) * zoom
         if shown and 0 < float(shown) < drawn:  # the page shows the drawing smaller (max-width)
             zoom *= float(shown) / drawn
-        label = svg.cell_at(float(x), float(y), rows, cols, cell=cell, zoom=zoom)
+        label = draw.cell_at(float(x), float(y), rows, cols, cell=cell, zoom=zoom)
         if label is not None:
             self.on_cell(label)
         return label

@@ -16,10 +16,10 @@ from __future__ import annotations
 import ipywidgets as widgets
 import numpy as np
 
+from crawlerlib import draw
 from crawlerlib._validate import check_number
 from crawlerlib.learning.evaluation import greedy_cycle
 from crawlerlib.learning.planning import value_iteration_sweeps
-from crawlerlib.ui import svg
 from crawlerlib.ui.editor import BestGaitCache, _as_gridworld
 from crawlerlib.ui.events import CellClicks
 from crawlerlib.worlds.actions import Action
@@ -116,7 +116,7 @@ class ValueIterationStepper:
             self.status.value = f"γ = {self.gamma:g}: V = 0 everywhere; press sweep"
         except ValueError as error:
             self._sweeps = self._next = None
-            self.status.value = svg.error_html(error)
+            self.status.value = draw.error_html(error)
         self.redraw()
 
     def sweep(self) -> None:
@@ -190,13 +190,13 @@ class ValueIterationStepper:
     def redraw(self) -> None:
         gait, best = self.gait(), self.best()
         gaits = {"greedy": gait, "best": best} if gait is not None else {"best": best}
-        self.picture.value = svg.state_values(self.V, self.world, Q=self.Q, gaits=gaits, cell=self.cell,
+        self.picture.value = draw.state_values(self.V, self.world, Q=self.Q, gaits=gaits, cell=self.cell,
                                               selected=self.selected)
         self.backup.value = self.backup_text() or "click a cell to see how its value is made"
-        self.residual_plot.value = svg.line_chart(
-            [(self.residuals, svg.GAIT_COLORS[0], "largest change of V")], log=True,
+        self.residual_plot.value = draw.line_chart(
+            [(self.residuals, draw.GAIT_COLORS[0], "largest change of V")], log=True,
             title=f"sweep {len(self.history)} · Bellman residual (log scale)")
-        self.gait_view.value = svg.gait_bars(gait, best, name="greedy")
+        self.gait_view.value = draw.gait_bars(gait, best, name="greedy")
         if self.history:
             last = self.history[-1]
             self.status.value = (f"sweep {last.index}: the largest change of V was {last.residual:.3g}"

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
+from crawlerlib import draw as svg
 from crawlerlib.learning.evaluation import Gait
-from crawlerlib.ui import svg
 from crawlerlib.worlds.crawler import CrawlerSim
 
 NS = {"s": "http://www.w3.org/2000/svg"}
