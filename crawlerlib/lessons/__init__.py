@@ -48,7 +48,15 @@ from crawlerlib.lessons.floors import (
 from crawlerlib.lessons.loop_check import check_learning_loop, reference_learn, reference_walk
 from crawlerlib.lessons.model_check import check_reward_model
 from crawlerlib.lessons.optimism_check import check_initial_value, optimism_experiment, optimism_table
-from crawlerlib.lessons.pictures import Picture, filmstrip, line_picture, robot_picture, surface_plot, tile
+from crawlerlib.lessons.pictures import (
+    Picture,
+    filmstrip,
+    line_picture,
+    robot_picture,
+    surface_plot,
+    table_picture,
+    tile,
+)
 from crawlerlib.lessons.race import (
     RACERS,
     band,

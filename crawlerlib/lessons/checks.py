@@ -337,8 +337,12 @@ def check_bellman_sweep(fn: Callable) -> Verdict:
                    "of the next state; keep the largest.")
                 raise _wrong(name, case, expected, got, hint)
             if not np.array_equal(V, V_before):
+                if np.allclose(V, _in_place_sweep(V_before, rewards, successor, valid, gamma)):
+                    in_place = True          # an in-place sweep may well write into V
+                    continue
                 raise _wrong(name, case, "V unchanged (a new array returned)", V,
-                             "don't change the V you were given: make a new array for the new values.")
+                             "don't change the V you were given: make a new array for the new values "
+                             "(or, for an in-place sweep, overwrite V[s] state by state as you go).")
         notes = ["new V(s) = max over possible a of [ R(s, a) + γ · V(s') ]."]
         if in_place:
             notes.append("yours is an in-place (Gauss–Seidel) sweep: each new value is used at once "

@@ -109,3 +109,11 @@ def surface_plot(xs, ys, Z, *, labels=("x", "y", "z"), title: str = "", ax=None)
     if title:
         ax.set_title(title)
     return ax
+
+
+def table_picture(world, gaits=None, text: str = "") -> Picture:
+    """A world's reward table drawn as the Teachingbox editor draws it (the paper's Fig. 5),
+    with ``gaits`` (``{name: Gait}``) on top."""
+    from crawlerlib.ui import svg
+
+    return Picture(svg.reward_table(world, gaits=gaits or {}), text or "<a reward table>")

@@ -175,8 +175,8 @@ print("best gait of the real robot:", real_best)
 # gait drawn on top:
 
 # %%
-cl.lessons.Picture(cl.ui.svg.reward_table(real, gaits={"best": real_best}),
-                   "<the recorded robot's reward table with its best gait>")
+cl.lessons.table_picture(real, gaits={"best": real_best},
+                         text="<the recorded robot's reward table with its best gait>")
 
 # %% [markdown]
 # ### Exercise 2 — what makes a gait good?
