@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from crawlerlib.contracts import q_values as q_values_of
 from crawlerlib.draw.svg import (
     CURRENT_FILL,
     GAIT_COLORS,
@@ -368,7 +369,7 @@ def reward_table(world, *, selected=None, current=None, observed: np.ndarray | N
 
 
 def _values_of(Q) -> np.ndarray:
-    return np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    return np.asarray(q_values_of(Q), dtype=float)
 
 
 def _valid_of(Q, world, shape) -> np.ndarray:

@@ -34,10 +34,10 @@ import weakref
 import ipywidgets as widgets
 import numpy as np
 
-from crawlerlib import draw
+from crawlerlib import contracts, draw
 from crawlerlib._validate import check_choice, check_number
 from crawlerlib.learning.evaluation import greedy_cycle
-from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer
+from crawlerlib.learning.policies import Greedy, HumanTrainer
 from crawlerlib.ui.editor import BestGaitCache, RewardEditor
 from crawlerlib.ui.environments import (
     BAUDRATES,
@@ -929,7 +929,10 @@ class LearningDashboard:
             self._rate = (now, experiment.total_steps, rate)
         policy = self.agent.policy
         speed = f" · {rate:.0f} steps/s" if running and rate is not None else ""
-        epsilon = f" · ε now {policy.epsilon:.3f}" if isinstance(policy, EpsilonGreedy) else ""
+        reported = contracts.loggable_parameters(policy)  # what the policy itself says it has
+        epsilon = f" · ε now {reported['epsilon']:.3f}" if "epsilon" in reported else ""
+        if "temperature" in reported:
+            epsilon += f" · temperature {reported['temperature']:.2f}"
         if policy is self.policies["VDBE"]:
             epsilon = (f" · ε here {policy.epsilon_of(self.env.state):.2f}, "
                        f"mean {float(policy.epsilons.mean()):.2f}")

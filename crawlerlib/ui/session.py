@@ -122,10 +122,11 @@ def check_q_table(Q, world) -> None:
 
 
 def check_environment(env) -> None:
-    """Refuse anything that is not a grid-shaped environment to learn in."""
-    if not all(hasattr(env, name) for name in ("rows", "cols", "valid", "reset", "step")):
+    """Refuse anything that is not a grid-shaped environment to learn in (:class:`contracts.TabularWorld`)."""
+    lacking = contracts.missing(env, contracts.TabularWorld)
+    if lacking:
         raise ValueError("env must be an environment to learn in, such as cl.CrawlerSim() or "
-                         f"cl.GridWorld(5, 5), got {env!r}")
+                         f"cl.GridWorld(5, 5), got {env!r} (it has no {', '.join(lacking)})")
 
 
 def _boolean(name: str, value) -> bool:
