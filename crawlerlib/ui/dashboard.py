@@ -125,11 +125,13 @@ class LearningDashboard:
         layout: ``"full"`` (tabs, and the live reward table beside the pictures) or
             ``"compact"`` for a lecture: the robot, the reward curve and the gait bars beside
             one short row of sliders (speed, ε, α, γ), the tabs and the table folded away
-            underneath; it fits a 1024 × 768 screen.
+            underneath; made to fit a 1024 × 768 screen (the browser tests check it).
         font_scale: text and drawings this many times larger (a projector: 1.5; 0.5 to 3).
 
     Attributes:
-        Q, agent, learner, experiment: the learning objects (take ``lock`` to change them).
+        session: the :class:`~crawlerlib.ui.session.LearningSession` behind the widgets: its
+            settings (``session.alpha = 0.3``) move the sliders, and the sliders set them.
+        Q, agent, learner, experiment: the session's learning objects (take ``lock`` to change them).
         policies: the four policy objects, by name; ``policy`` is the one in use.
         editor: the live reward table (:class:`RewardEditor`) with the Q-values tab.
         runner: the background :class:`Runner`.
@@ -806,7 +808,7 @@ class LearningDashboard:
 
         Args:
             wait: fit in this thread and return the result (notebooks, tests); ``False``
-                fits in the background (the button: a fit can take a minute) and returns ``None``.
+                fits in the background (the button: a fit takes a while) and returns ``None``.
             seed: the search's seed (default: the dashboard's seed, or 0).
 
         Returns:

@@ -51,7 +51,7 @@ def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.
 
     Args:
         world: the virtual robot's body (default: a CrawlerSim with ``noise``).
-        move_time: seconds per move (the hardware: about 0.1).
+        move_time: seconds per move (the default is the hardware's, docs/hardware.md).
         noise, seed: of the default body.
         transport: ``"pty"`` (default on Linux and macOS) or ``"tcp"`` (default elsewhere).
         robot_options: for :class:`~crawlerlib.robot.environment.CrawlerRobot` (``timeout``, …).
