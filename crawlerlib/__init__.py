@@ -16,7 +16,7 @@ import importlib
 
 from crawlerlib.learning.agent import Agent, Transition
 from crawlerlib.learning.batch import BatchResult, batch_run
-from crawlerlib.learning.checkpoint import Checkpoint, resume_model_based, resume_qtable
+from crawlerlib.learning.checkpoint import Checkpoint, SaveRescued, resume_model_based, resume_qtable
 from crawlerlib.learning.evaluation import Gait, GaitTracker, best_gait, greedy_cycle, steps_to_hold
 from crawlerlib.learning.experiment import Experiment, History
 from crawlerlib.learning.learners import ExpectedSarsa, QLambda, QLearning, Sarsa, SarsaLambda
@@ -56,6 +56,7 @@ _LAZY = {
     "RobotError": "crawlerlib.robot.errors",
     "RobotTimeout": "crawlerlib.robot.errors",
     "ProtocolError": "crawlerlib.robot.errors",
+    "CommandRefused": "crawlerlib.robot.errors",
     "RobotDisconnected": "crawlerlib.robot.errors",
     "PortError": "crawlerlib.robot.errors",
     "list_ports": "crawlerlib.robot.ports",
