@@ -213,18 +213,25 @@ def test_keys_in_jupyterlab_stay_in_the_dashboard(open_notebook):
 
 
 @pytest.mark.parametrize("front_end", ["lab_server", "notebook_server"])
-def test_opening_a_built_lesson_does_not_mark_it_modified(front_end, page, request):
-    """A lesson built by lessons.authoring opens unmodified: its metadata is what Jupyter writes."""
+@pytest.mark.parametrize("notebook", ["built", "notebooks/00_meet_the_crawler.ipynb",
+                                      "notebooks/present.ipynb"])
+def test_opening_a_lesson_does_not_mark_it_modified(front_end, notebook, page, request):
+    """A lesson opens unmodified: its metadata is what Jupyter writes (the kernelspec's display
+    name and the kernel's language_info). "built": fresh from lessons.authoring; the others as
+    committed (after ``python scripts/execute_notebooks.py``)."""
     server = request.getfixturevalue(front_end)
-    source = authoring.notebooks_dir() / "src" / "00_meet_the_crawler.py"
-    built = authoring.student_notebook(authoring.build_notebook(source))
-    path = server.root / "fresh" / "00_meet_the_crawler.ipynb"
-    path.parent.mkdir()
-    authoring.write_notebook(built, path)
-    nb = Notebook(page, server, "fresh/00_meet_the_crawler.ipynb")
+    if notebook == "built":
+        source = authoring.notebooks_dir() / "src" / "00_meet_the_crawler.py"
+        notebook = "fresh/00_meet_the_crawler.ipynb"
+        (server.root / "fresh").mkdir()
+        authoring.write_notebook(authoring.student_notebook(authoring.build_notebook(source)),
+                                 server.root / notebook)
+    path = server.root / notebook
+    stored = nbformat.read(path, as_version=4)
+    nb = Notebook(page, server, notebook)
     nb.open()
     nb.settled()
-    assert nb.metadata()["kernelspec"] == built.metadata["kernelspec"]
-    assert nb.metadata()["language_info"] == built.metadata["language_info"]
+    assert nb.metadata()["kernelspec"] == stored.metadata["kernelspec"]
+    assert nb.metadata()["language_info"] == stored.metadata["language_info"]
     assert not nb.is_dirty(), "opening the lesson marked it modified"
-    assert nbformat.read(path, as_version=4) == built
+    assert nbformat.read(path, as_version=4) == stored
