@@ -339,8 +339,8 @@ dashboard
 # - An agent chooses and maximises only over the moves it can make; evaluating a policy
 #   means walking it greedily with learning off.
 # - When the floor changes, α decides how fast the old values are unlearned and how much
-#   one noisy reading moves them; measured against a robot that stops learning, learning
-#   costs reward first and pays later — the table over seeds says when, for each α.
+#   one noisy reading moves them; measured against a robot that stops learning, the
+#   table over seeds shows what learning costs and from when it pays, for each α.
 # - A Q-table can be saved and reused.
 #
 # Next lesson: exploration — why the robot sometimes gets stuck, and how to help it.
