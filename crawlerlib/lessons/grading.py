@@ -42,8 +42,9 @@ VERDICT_MIMETYPE = "application/vnd.crawlerlib.verdict+json"
 OK, ERRORS, TIMED_OUT, KERNEL_DIED, UNREADABLE, FAILED = (
     "ok", "cells raised", "timed out", "kernel died", "not a notebook", "could not run")
 
-#: How an exercise is shown in ``str(report)``.
+#: How an exercise is shown in ``str(report)``; "…" is a check's "not done yet" (a stub left).
 _MARKS = {True: "✓", False: "✗", None: "–"}
+TODO_MARK = "…"
 
 
 @dataclass
@@ -56,7 +57,8 @@ class Submission:
         status: one of ``ok``, ``cells raised``, ``timed out``, ``kernel died``,
             ``not a notebook``, ``could not run``.
         verdicts: exercise → passed (True only if every verdict shown for it passed).
-        messages: exercise → the last verdict's feedback text.
+        messages: exercise → the last verdict's feedback text (it starts with ✓, ✗ or
+            … — the check's "not done yet" for a stub the student left).
         problem: what went wrong, in one line ("" when the status is ok).
         seconds: how long it ran.
     """
@@ -119,17 +121,25 @@ class GradeReport:
             f"{i + 1:>2}" for i in range(len(self.exercises))) + "  status"
         lines = [head]
         for s, row in zip(self.submissions, self.rows):
-            marks = " ".join(f"{_MARKS[s.verdicts.get(e)]:>2}" for e in self.exercises)
+            marks = " ".join(f"{_mark(s, e):>2}" for e in self.exercises)
             status = s.status + (f": {s.problem}" if s.problem else "")
             score = f"{row['passed']:>3}/{len(self.exercises):<3}"
             lines.append(f"{s.student:<{width}}  {score}  {marks}  {status}")
         if self.exercises:
             lines.append("exercises: " + ", ".join(f"{i + 1} = {e}" for i, e in enumerate(self.exercises)))
-        lines.append(f"✓ passed, ✗ not passed, – not reached; time limit {self.timeout:g} s per notebook")
+        lines.append(f"✓ passed, ✗ not passed, … not done yet, – not reached; "
+                     f"time limit {self.timeout:g} s per notebook")
         return "\n".join(lines)
 
     def __repr__(self) -> str:
         return f"GradeReport({len(self.submissions)} notebooks, {len(self.exercises)} exercises)"
+
+
+def _mark(submission: Submission, exercise: str) -> str:
+    passed = submission.verdicts.get(exercise)
+    if passed is False and submission.messages.get(exercise, "").startswith(TODO_MARK):
+        return TODO_MARK
+    return _MARKS[passed]
 
 
 def grade_folder(folder, *, timeout: float = 300.0, kernel_name: str = "python3") -> GradeReport:

@@ -104,6 +104,17 @@ def test_csv_and_text_report(graded, tmp_path):
     assert "120 s per notebook" in text[-1]
 
 
+def test_a_stub_left_is_shown_as_not_done_yet(tmp_path):
+    """The lesson check's own "not done yet" (…) for a stub: shown apart from a wrong answer."""
+    write(tmp_path / "hal.ipynb", "import crawlerlib as cl",
+          "def state_index(row, col, rows, cols):\n    raise NotImplementedError",
+          "cl.lessons.check_state_index(state_index)")
+    report = grade_folder(tmp_path, timeout=120)
+    (row,) = report.rows
+    assert row["status"] == "ok" and row["passed"] == 0 and list(row.values())[4] == 0
+    assert str(report).splitlines()[1].split()[:3] == ["hal", "0/1", "…"]
+
+
 def test_a_hanging_notebook_is_stopped_at_the_time_limit(tmp_path):
     write(tmp_path / "eve.ipynb", SHOW, 'verdict("03.q_update", True)',
           "import time\nwhile True:\n    time.sleep(0.1)", 'verdict("03.greedy", True)')
