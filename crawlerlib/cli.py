@@ -23,9 +23,11 @@ import warnings
 
 from crawlerlib._cli_safety import StopOnSignals, save_problem
 from crawlerlib._validate import check_int, check_number
-from crawlerlib.learning.batch import ALGORITHMS
+from crawlerlib.learning.learners import LEARNERS, RANGES
+from crawlerlib.learning.policies import RANGES as POLICY_RANGES
 from crawlerlib.learning.settings import LAB_SETTINGS
 
+EPSILON_RANGE = POLICY_RANGES["epsilon"]
 #: Steps of history a run keeps (its report needs the last 100; a run of a million
 #: steps would otherwise keep them all in memory).
 HISTORY_LIMIT = 1000
@@ -53,8 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the robot's port: /dev/ttyUSB0, COM3, socket://host:port, ...")
     where.add_argument("--sim", action="store_true", help="the simulated crawler (CrawlerSim)")
     lab = LAB_SETTINGS
-    learn.add_argument("--algorithm", choices=tuple(ALGORITHMS), default=lab["algorithm"],
-                       help="the learner (default: %(default)s)")
+    learn.add_argument("--algorithm", choices=tuple(LEARNERS), default=lab["algorithm"],
+                       help="the learner: " + ", ".join(f"{name} ({info.label})" for name, info
+                                                        in LEARNERS.items())
+                            + " (default: %(default)s)")
     learn.add_argument("--steps", type=int, default=300, help="steps per episode (300)")
     learn.add_argument("--episodes", type=int, default=1, help="episodes (1)")
     learn.add_argument("--alpha", type=float, default=lab["alpha"],
@@ -146,10 +150,9 @@ def _check_learn_args(parser: argparse.ArgumentParser, args) -> None:
     try:
         check_int("--steps", args.steps, 1)
         check_int("--episodes", args.episodes, 1)
-        check_number("--alpha", args.alpha, 0, 1, low_open=True)
-        check_number("--gamma", args.gamma, 0, 1)
-        check_number("--epsilon", args.epsilon, 0, 1)
-        check_number("--lam", args.lam, 0, 1)
+        for name, value in (("alpha", args.alpha), ("gamma", args.gamma), ("lam", args.lam)):
+            RANGES[name].check(f"--{name}", value)
+        EPSILON_RANGE.check("--epsilon", args.epsilon)
         check_number("--initial", args.initial)
     except ValueError as error:
         parser.error(str(error))
@@ -217,18 +220,6 @@ def _make_env(args):
     return env, f"the robot on {args.robot}"
 
 
-def _learner(name: str, Q, policy, args):
-    import crawlerlib as cl
-
-    if name == "expected_sarsa":
-        return cl.ExpectedSarsa(Q, policy, alpha=args.alpha, gamma=args.gamma)
-    if name in ("q_lambda", "sarsa_lambda"):
-        kind = cl.QLambda if name == "q_lambda" else cl.SarsaLambda
-        return kind(Q, alpha=args.alpha, gamma=args.gamma, lam=args.lam)
-    kind = cl.QLearning if name == "q_learning" else cl.Sarsa
-    return kind(Q, alpha=args.alpha, gamma=args.gamma)
-
-
 def _learn(args) -> int:
     import crawlerlib as cl
     from crawlerlib.learning.checkpoint import Checkpoint, SaveRescued
@@ -257,7 +248,8 @@ def _learn(args) -> int:
         policy = cl.EpsilonGreedy(Q, args.epsilon, seed=args.seed)
     agent = cl.Agent(policy)
     if not args.no_learn:
-        agent.add_observer(_learner(args.algorithm, Q, policy, args))
+        agent.add_observer(LEARNERS[args.algorithm].make(Q, alpha=args.alpha, gamma=args.gamma,
+                                                         lam=args.lam, policy=policy))
     experiment = cl.Experiment(agent, env, episodes=args.episodes, steps=args.steps,
                                seed=args.seed, progress=not args.no_progress,
                                history_limit=HISTORY_LIMIT)

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from crawlerlib.learning.helpers import q_values
 from crawlerlib.learning.planning import model_of
 from crawlerlib.worlds.gridworld import as_gridworld
 
@@ -46,7 +47,7 @@ def _rotate(cycle: list[int], cols: int) -> list[int]:
 def _values_of(Q, n_states: int) -> np.ndarray:
     """The ``(S, 4)`` action values of a QTable or an array, checked against the world."""
     try:
-        values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+        values = np.asarray(q_values(Q), dtype=float)
     except (TypeError, ValueError):
         values = None
     if values is None or values.shape != (n_states, 4) or np.isnan(values).any():

@@ -9,27 +9,42 @@ A learner refuses a transition it cannot learn from before it writes anything:
 a reward that is not a finite number (a NaN would spread through the whole
 table), or a state or action outside its table (state −1 would silently write
 into the last state).
+
+:data:`LEARNERS` is the one registry of them: name, class, label, whether each is
+on-policy or needs λ, and :data:`RANGES` holds their parameters' allowed ranges.
+The command line, ``batch_run`` and the dashboard read it, so a new learner is
+added here, in this file, and nowhere else.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from numbers import Integral, Real
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, checked_property
+from crawlerlib._validate import check_choice
 from crawlerlib.learning.agent import Transition
+from crawlerlib.learning.helpers import Range
 from crawlerlib.learning.matching import check_same_world
 from crawlerlib.worlds.actions import N_ACTIONS, Action
 from crawlerlib.worlds.labels import cell_label
+
+#: The learners' parameters and their allowed ranges (written once: the learners, the
+#: command line, ``batch_run`` and the dashboard's sliders all read them here).
+RANGES = {
+    "alpha": Range(0.0, 1.0, low_open=True, shown=(0.01, 1.0)),
+    "gamma": Range(0.0, 1.0, shown=(0.0, 0.999)),
+    "lam": Range(0.0, 1.0, shown=(0.0, 1.0)),
+}
 
 
 class TDLearner:
     """Shared parts: the table, α and γ. Subclasses define :meth:`target`."""
 
     needs_next_action = False
-    alpha = checked_property("alpha", 0.0, 1.0, low_open=True)
-    gamma = checked_property("gamma", 0.0, 1.0)
+    alpha = RANGES["alpha"].attribute("alpha")
+    gamma = RANGES["gamma"].attribute("gamma")
 
     def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9) -> None:
         if not (hasattr(Q, "values") and callable(getattr(Q, "max_value", None))):
@@ -147,7 +162,7 @@ class _TraceLearner(TDLearner):
     """Eligibility traces: every recently visited (s, a) shares in each TD error."""
 
     needs_next_action = True
-    lam = checked_property("lam", 0.0, 1.0)
+    lam = RANGES["lam"].attribute("lam")
 
     def __init__(self, Q, alpha: float = 0.1, gamma: float = 0.9, lam: float = 0.8,
                  traces: str = "replacing") -> None:
@@ -185,3 +200,82 @@ class QLambda(_TraceLearner, QLearning):
             return 0.0
         values = self.Q.masked()[t.next_state]
         return 1.0 if values[t.next_action] == values.max() else 0.0
+
+
+@dataclass(frozen=True)
+class LearnerInfo:
+    """One entry of :data:`LEARNERS`.
+
+    Attributes:
+        name: the key the command line, ``batch_run`` and ``cl.LAB_SETTINGS`` use.
+        kind: the learner's class.
+        label: the name shown to a student (the dashboard's menu).
+        on_policy: learns the values of the policy it follows (SARSA) rather than of the
+            greedy one (Q-learning).
+        needs_lambda: has eligibility traces, so it takes ``lam`` and ``traces``.
+        needs_policy: averages over the policy's next action, so it is made with the policy.
+    """
+
+    name: str
+    kind: type
+    label: str
+    on_policy: bool
+    needs_lambda: bool = False
+    needs_policy: bool = False
+
+    @property
+    def needs_next_action(self) -> bool:
+        """It updates only once the next action is chosen (SARSA, and the trace learners)."""
+        return bool(self.kind.needs_next_action)
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The parameters it takes, each with its range in :data:`RANGES`."""
+        return ("alpha", "gamma", "lam") if self.needs_lambda else ("alpha", "gamma")
+
+    def make(self, Q, *, alpha: float = 0.1, gamma: float = 0.9, lam: float = 0.8,
+             traces: str = "replacing", policy=None) -> TDLearner:
+        """A new learner into ``Q`` (``lam`` and ``traces`` are used only if it has traces,
+        ``policy`` only if it averages over the policy)."""
+        if self.needs_policy:
+            return self.kind(Q, policy, alpha, gamma)
+        if self.needs_lambda:
+            return self.kind(Q, alpha, gamma, lam, traces)
+        return self.kind(Q, alpha, gamma)
+
+
+#: Every tabular learner, by name, in the order menus list them.
+LEARNERS: dict[str, LearnerInfo] = {info.name: info for info in (
+    LearnerInfo("q_learning", QLearning, "Q-learning", on_policy=False),
+    LearnerInfo("sarsa", Sarsa, "SARSA", on_policy=True),
+    LearnerInfo("expected_sarsa", ExpectedSarsa, "Expected SARSA", on_policy=True,
+                needs_policy=True),
+    LearnerInfo("q_lambda", QLambda, "Q(λ)", on_policy=False, needs_lambda=True),
+    LearnerInfo("sarsa_lambda", SarsaLambda, "SARSA(λ)", on_policy=True, needs_lambda=True),
+)}
+
+
+def learner_info(name: str) -> LearnerInfo:
+    """The registry's entry for ``name`` (a key of :data:`LEARNERS` or a label).
+
+    Raises:
+        ValueError: naming the learners there are.
+    """
+    if isinstance(name, str):
+        for info in LEARNERS.values():
+            if name in (info.name, info.label):
+                return info
+    names = ", ".join(repr(key) for key in LEARNERS)
+    labels = ", ".join(repr(info.label) for info in LEARNERS.values())
+    raise ValueError(f"algorithm must be one of {names} (or a label: {labels}), got {name!r}")
+
+
+def make_learner(name: str, Q, *, alpha: float = 0.1, gamma: float = 0.9, lam: float = 0.8,
+                 traces: str = "replacing", policy=None) -> TDLearner:
+    """A learner from the registry, e.g. ``make_learner("sarsa", Q, alpha=0.5)``.
+
+    ``policy`` (the agent's) is needed by Expected SARSA; ``lam`` and ``traces`` by
+    the λ learners. Each parameter is checked against :data:`RANGES`.
+    """
+    return learner_info(name).make(Q, alpha=alpha, gamma=gamma, lam=lam, traces=traces,
+                                   policy=policy)

@@ -20,8 +20,15 @@ from numbers import Real
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number, checked_property
+from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib.learning.helpers import Range
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
+
+#: The policies' parameters and their allowed ranges (``batch_run`` and the dashboard read them).
+RANGES = {
+    "epsilon": Range(0.0, 1.0, shown=(0.0, 1.0)),
+    "decay_rate": Range(0.0, 1.0, high_open=True, shown=(0.0, 0.999)),
+}
 
 _ALL_POSSIBLE: dict[int, np.ndarray] = {}
 
@@ -46,9 +53,16 @@ def _wrong_mask(mask, n: int) -> str:
             f"(info['action_mask'] of the environment); got {mask!r}")
 
 
-def best_actions(values: np.ndarray, mask=None) -> np.ndarray:
-    """Indices of the possible actions whose value is the highest (all of them on ties)."""
+def best_indices(values: np.ndarray, mask=None) -> np.ndarray:
+    """Indices of the possible actions of one state whose value is the highest (all of
+    them on ties). For a bool mask over a whole table use
+    :func:`crawlerlib.learning.helpers.greedy_mask`."""
     return np.array(_best(_as_list(values), mask))
+
+
+#: The older name of :func:`best_indices` (kept working; the drawings' ``best_actions``
+#: is a bool mask, so the new name says which one this is).
+best_actions = best_indices
 
 
 # The helpers below work on plain Python lists: for four numbers that is several times
@@ -149,7 +163,7 @@ class Greedy(Policy):
     def probabilities(self, state, mask=None) -> np.ndarray:
         values = self._action_values(state)
         p = np.zeros(len(values))
-        p[best_actions(values, mask)] = 1.0
+        p[best_indices(values, mask)] = 1.0
         return p / p.sum()
 
     def select(self, state, mask=None) -> int:
@@ -203,8 +217,8 @@ class EpsilonGreedy(Policy):
         self.min_epsilon = min_epsilon
         self._linear_from = self.epsilon
 
-    epsilon = checked_property("epsilon", 0, 1)
-    decay_rate = checked_property("decay_rate", 0, 1, high_open=True)
+    epsilon = RANGES["epsilon"].attribute("epsilon")
+    decay_rate = RANGES["decay_rate"].attribute("decay_rate")
     decay_steps = property(
         lambda self: self._decay_steps,
         lambda self, v: setattr(self, "_decay_steps", check_int("decay_steps", v, 1)))
@@ -245,7 +259,7 @@ class EpsilonGreedy(Policy):
         values = self._action_values(state)
         possible = _possible(mask, len(values))
         p = self.epsilon * possible / possible.sum()
-        best = best_actions(values, mask)
+        best = best_indices(values, mask)
         p[best] += (1.0 - self.epsilon) / len(best)
         return p
 
@@ -380,7 +394,7 @@ class HumanTrainer(Policy):
         if choice == GREEDY:
             if self.values is None:
                 raise ValueError("'greedy' needs the trainer to know the Q-table: HumanTrainer(Q)")
-            return self._pick(best_actions(self._action_values(state), mask))
+            return self._pick(best_indices(self._action_values(state), mask))
         return int(choice)
 
     def parameters(self) -> dict[str, float]:
@@ -392,7 +406,7 @@ class HumanTrainer(Policy):
         and the person's next push decides what the robot really does."""
         if self.queue or self.fallback is not None or self.values is None:
             return self.select(state, mask), True
-        return self._pick(best_actions(self._action_values(state), mask)), False
+        return self._pick(best_indices(self._action_values(state), mask)), False
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         if mask is not None:

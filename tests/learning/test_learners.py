@@ -251,3 +251,78 @@ def test_expected_sarsa_refuses_a_policy_over_a_table_of_another_world(world):
     other = cl.QTable(cl.GridWorld(3, 3))
     with pytest.raises(ValueError, match=r"3 × 3 .* 2 × 3"):
         cl.ExpectedSarsa(cl.QTable(world), cl.EpsilonGreedy(other, 0.1))
+
+
+# --- the registry -------------------------------------------------------------------------
+
+
+def test_the_registry_names_every_learner_class_once():
+    from crawlerlib.learning import learners
+
+    classes = {kind for kind in vars(learners).values() if isinstance(kind, type)
+               and issubclass(kind, learners.TDLearner) and not kind.__name__.startswith("_")
+               and kind is not learners.TDLearner}
+    assert {info.kind for info in learners.LEARNERS.values()} == classes
+    labels = [info.label for info in learners.LEARNERS.values()]
+    assert len(set(labels)) == len(labels) == len(learners.LEARNERS)
+    assert all(name == info.name for name, info in learners.LEARNERS.items())
+
+
+@pytest.mark.parametrize("name", list(cl.learning.learners.LEARNERS))
+def test_each_registry_entry_makes_its_learner_with_the_given_parameters(world, name):
+    from crawlerlib.learning.learners import LEARNERS, learner_info, make_learner
+
+    info = LEARNERS[name]
+    Q = cl.QTable(world)
+    learner = make_learner(name, Q, alpha=0.3, gamma=0.7, lam=0.4, traces="accumulating",
+                           policy=cl.EpsilonGreedy(Q, 0.2))
+    assert type(learner) is info.kind and learner.Q is Q
+    assert (learner.alpha, learner.gamma) == (0.3, 0.7)
+    assert learner.needs_next_action == info.needs_next_action
+    if info.needs_lambda:
+        assert (learner.lam, learner.traces) == (0.4, "accumulating")
+    assert not hasattr(learner, "lam") or info.needs_lambda
+    assert learner_info(info.label) is info
+
+
+def test_the_registry_says_which_learners_are_on_policy_and_need_lambda():
+    from crawlerlib.learning.learners import LEARNERS
+
+    assert {n for n, i in LEARNERS.items() if i.on_policy} == {"sarsa", "expected_sarsa", "sarsa_lambda"}
+    assert {n for n, i in LEARNERS.items() if i.needs_lambda} == {"q_lambda", "sarsa_lambda"}
+    assert {n for n, i in LEARNERS.items() if i.needs_next_action} == {"sarsa", "q_lambda", "sarsa_lambda"}
+    assert LEARNERS["q_lambda"].parameters == ("alpha", "gamma", "lam")
+
+
+def test_batch_runs_learners_are_the_registrys():
+    """batch.py keeps its own names until it reads the registry: they must agree."""
+    from crawlerlib.learning import batch
+    from crawlerlib.learning.learners import LEARNERS, RANGES
+
+    assert batch.ALGORITHMS == {n: i.kind.__name__ for n, i in LEARNERS.items()}
+    assert set(batch.ON_POLICY) == {n for n, i in LEARNERS.items() if i.needs_next_action}
+    assert set(batch.WITH_TRACES) == {n for n, i in LEARNERS.items() if i.needs_lambda}
+    for name in ("alpha", "gamma", "lam"):
+        assert batch.RANGES[name] == RANGES[name][:3]
+
+
+def test_an_unknown_learner_is_named_with_the_ones_there_are(world):
+    from crawlerlib.learning.learners import make_learner
+
+    with pytest.raises(ValueError, match=r"algorithm must be one of 'q_learning', .*'sarsa_lambda'.*"
+                                         r"got 'td0'"):
+        make_learner("td0", cl.QTable(world))
+
+
+def test_the_learners_check_alpha_against_the_registrys_range(world):
+    from crawlerlib.learning.learners import RANGES
+
+    assert RANGES["alpha"].low_open and RANGES["alpha"][:2] == (0.0, 1.0)
+    learner = cl.QLearning(cl.QTable(world))
+    for alpha in (0.0, 1.5):
+        with pytest.raises(ValueError, match=f"alpha must be .*, got {alpha}"):
+            learner.alpha = alpha
+        with pytest.raises(ValueError, match=f"alpha must be .*, got {alpha}"):
+            RANGES["alpha"].check("alpha", alpha)
+    low, high = RANGES["alpha"].shown
+    learner.alpha, learner.alpha = low, high  # a slider's ends are allowed

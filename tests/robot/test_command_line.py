@@ -10,6 +10,7 @@ import pytest
 
 import crawlerlib as cl
 from crawlerlib.cli import main
+from crawlerlib.learning.learners import LEARNERS
 from crawlerlib.robot.virtual import VirtualRobot
 
 
@@ -51,8 +52,7 @@ def test_learn_on_the_robot_save_then_run_greedily(tcp_robot, tmp_path, capsys):
     assert np.array_equal(cl.QTable.load(path).values, learned.values)  # nothing was learned
 
 
-@pytest.mark.parametrize("algorithm", ["q_learning", "sarsa", "expected_sarsa", "q_lambda",
-                                       "sarsa_lambda"])
+@pytest.mark.parametrize("algorithm", list(LEARNERS))
 def test_learn_in_simulation_with_every_algorithm(algorithm, tmp_path, capsys):
     pytest.importorskip("crawlerlib.worlds.crawler")
     path = tmp_path / "q.npz"
@@ -88,13 +88,14 @@ def test_friendly_errors_and_argument_checks(tmp_path, capsys):
     assert "missing.npz" in capsys.readouterr().err
 
 
-def test_the_algorithms_are_the_batch_runs_ones():
+def test_the_algorithms_are_the_registrys():
     from crawlerlib.cli import build_parser
-    from crawlerlib.learning.batch import ALGORITHMS
+    from crawlerlib.learning.learners import LEARNERS
 
     learn = build_parser()._subparsers._group_actions[0].choices["learn"]
     algorithm = next(a for a in learn._actions if a.dest == "algorithm")
-    assert tuple(algorithm.choices) == tuple(ALGORITHMS)
+    assert tuple(algorithm.choices) == tuple(LEARNERS)
+    assert all(info.label in algorithm.help for info in LEARNERS.values())
 
 
 def test_checkpoint_every_zero_names_the_flag(capsys):
