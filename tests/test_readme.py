@@ -29,7 +29,7 @@ def test_ci_runs_the_readme_test_command_verbatim():
 
 def test_the_readme_example_runs_and_prints_a_gait():
     example = re.search(r"```python\n(.*?)```", README, flags=re.S).group(1)
-    assert "cl.CrawlerSim()" in example and "cl.greedy_cycle(Q, env)" in example
+    assert "cl.LAB_SETTINGS" in example and "cl.greedy_cycle(Q, env)" in example
     result = subprocess.run([sys.executable, "-c", example], capture_output=True, text=True,
                             cwd=ROOT, timeout=120)
     assert result.returncode == 0, result.stderr
@@ -46,17 +46,23 @@ def test_import_needs_no_widgets_serial_or_pyplot():
 
 
 def test_the_readme_odds_hold_over_seeds():
-    """The sentence under the example: after 300 steps about four runs in five walk
-    forward; the best gait after 2000 steps in about two runs in three."""
+    """The sentence under the example: after 300 steps about 49 runs in 50 walk forward,
+    fewer than one in ten the best gait; the paper's settings fewer than one in five.
+    Measured over seeds 0–99: 0.98 forward, 0.08 best; the paper's settings 0.16 forward."""
     import numpy as np
 
     import crawlerlib as cl
 
-    env = cl.CrawlerSim()
-    best = cl.best_gait(env).reward_per_step
-    runs = cl.batch_run(env, seeds=100, steps=2000, alpha=0.3, gamma=0.9, epsilon=0.1,
-                        initial=0.0, track_gait=True)
-    forward_at_300 = np.mean(runs.gait_rewards[:, 299] > 0)
-    best_at_2000 = np.mean(np.isclose(runs.gait_rewards[:, -1], best))
-    assert forward_at_300 >= 0.7, forward_at_300
-    assert 0.5 <= best_at_2000 <= 0.85, best_at_2000
+    env = cl.recorded_robot(noise=1.5)
+    truth = cl.recorded_robot()
+    best = cl.best_gait(truth).reward_per_step
+    s = cl.LAB_SETTINGS
+    lab = cl.batch_run(env, s["algorithm"], seeds=100, steps=300, alpha=s["alpha"],
+                       gamma=s["gamma"], epsilon=s["epsilon"], initial=s["initial"])
+    gaits = np.array([g.reward_per_step for g in lab.greedy_gaits(truth)])
+    assert np.mean(gaits > 0) >= 0.95, np.mean(gaits > 0)
+    assert np.mean(np.isclose(gaits, best)) < 0.1
+    paper = cl.batch_run(env, seeds=100, steps=300, alpha=0.3, gamma=0.9, epsilon=0.1,
+                         initial=0.0)
+    forward = np.mean([g.reward_per_step > 0 for g in paper.greedy_gaits(truth)])
+    assert forward < 0.2, forward

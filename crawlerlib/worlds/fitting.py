@@ -29,15 +29,17 @@ from crawlerlib.worlds.fit_search import batch_tables, cmaes, to_physics
 from crawlerlib.worlds.gridworld import GridWorld
 from crawlerlib.worlds.labels import cell_label
 
-RESTARTS = 6  # independent CMA-ES runs from random starts
-GENERATIONS = 400  # at most, per run
+RESTARTS = 12  # the search's budget: this many CMA-ES runs of GENERATIONS generations
+GENERATIONS = 400  # at most, per run (a run that stops early leaves the rest to new runs)
+MAX_RUNS = 100  # runs from random starts, at most
 POLISHED = 2  # the best runs are then searched again closely around their result
 POLISH_GENERATIONS, POLISH_SIGMA = 300, 0.05
 SEARCH_SUBSTEPS = 10  # sub-steps per move while searching (the result uses the geometry's 20)
 EXACT = 0.25  # stop early once the rounded table is this close (mean ticks) to the measured one
 ACTIONS = ("up", "down", "left", "right")
-#: The seed of the fit that made the default ``CrawlerSim()``: of ``fit_crawler(recorded_robot(),
-#: seed=s)`` for s = 0…3 the one with the lowest loss (docs/crawler_model.md).
+#: The seed of the fit that made the default ``CrawlerSim()``. Seeds 0…3 fit the recorded robot
+#: about equally well; this one was chosen among them for how it plans (docs/crawler_model.md
+#: gives the figures of all four and why).
 DEFAULT_FIT_SEED = 3
 
 
@@ -58,7 +60,8 @@ class FitResult:
         transfer: ``(sim → robot, robot → sim)``: the gait the greedy policy of
             value iteration (γ 0.9) on one walks on the other, from its worst
             start cell, as a fraction of the other's best gait.
-        seed, loss: the search's seed and its final weighted mean absolute error (unrounded).
+        seed, loss: the search's seed and its final weighted mean absolute error (unrounded);
+            ``None`` and NaN for a :func:`compare` without a search.
     """
 
     sim: CrawlerSim
@@ -72,7 +75,7 @@ class FitResult:
     contact_cells: tuple[int, int]
     best_gaits: tuple[Gait, Gait]
     transfer: tuple[float, float]
-    seed: int
+    seed: int | None
     loss: float
 
     def residual_table(self) -> str:
@@ -110,8 +113,9 @@ class FitResult:
     def __str__(self) -> str:
         width = max(len(k) for k, _ in self._lines())
         body = "\n".join(f"  {k:<{width}}  {v}" for k, v in self._lines())
-        return (f"FitResult (seed {self.seed}): a {self.table.shape[0]} × {self.table.shape[1]} "
-                f"simulator fitted to the table\n{body}\n"
+        how = "compared with" if self.seed is None else f"fitted (seed {self.seed}) to"
+        return (f"FitResult: a {self.table.shape[0]} × {self.table.shape[1]} simulator {how} "
+                f"the table\n{body}\n"
                 f"Residuals (simulated − measured, ticks; Up/Left/Right/Down):\n"
                 f"{self.residual_table()}")
 
@@ -126,7 +130,8 @@ class FitResult:
                                   for v in grid[r, c, [0, 2, 3, 1]]) + "</td>"
                 for c in range(grid.shape[1])) + "</tr>" for r in range(grid.shape[0]))
         head = "".join(f"<th>{cell_label(0, c)[0]}</th>" for c in range(grid.shape[1]))
-        return (f"<div><b>Simulator fitted to the table</b> (seed {self.seed})"
+        seed = "" if self.seed is None else f" (seed {self.seed})"
+        return (f"<div><b>Simulator fitted to the table</b>{seed}"
                 f"<table>{rows}</table><p>Residuals, simulated − measured "
                 f"(ticks; Up/Left/Right/Down):</p><table><tr><th>row</th>{head}</tr>{cells}"
                 f"</table></div>")
@@ -164,23 +169,28 @@ def fit_crawler(table, *, counts=None, seed: int = 0, progress: bool = False) ->
         ticks, bad = batch_tables(X, rows, cols, SEARCH_SUBSTEPS)
         return np.where(bad, 1e3, (np.abs(ticks - target) * w).sum(axis=(1, 2, 3)))
 
-    def exact(x):
-        ticks, _ = batch_tables(x, rows, cols, SEARCH_SUBSTEPS)
+    def exact(x):  # with the geometry's own sub-steps: the table the result will have
+        ticks, _ = batch_tables(x, rows, cols, CrawlerGeometry().substeps)
         return np.abs(np.round(ticks[0]) - target)[rounded_mask].mean() <= EXACT
 
     bar = _progress_bar(RESTARTS * GENERATIONS + POLISHED * POLISH_GENERATIONS) if progress \
         else None
-    rngs = np.random.default_rng(seed).spawn(RESTARTS + POLISHED)
+    # Streams: runs 0…RESTARTS-1, then the polishes, then any further runs.
+    rngs = np.random.default_rng(seed).spawn(RESTARTS + POLISHED + MAX_RUNS)
+    polish_rngs = rngs[RESTARTS:RESTARTS + POLISHED]
     runs: list[tuple[float, np.ndarray]] = []
-    for rng in rngs[:RESTARTS]:
-        runs.append(_run(cmaes(loss, rng, generations=GENERATIONS), GENERATIONS, bar))
-        if exact(runs[-1][1][None]):
+    budget = RESTARTS * GENERATIONS  # a run that stops early leaves its rest to another run
+    for rng in rngs[:RESTARTS] + rngs[RESTARTS + POLISHED:]:
+        used = _run(cmaes(loss, rng, generations=min(GENERATIONS, budget)), min(GENERATIONS, budget),
+                    bar, runs)
+        budget -= used
+        if budget <= 0 or exact(runs[-1][1][None]):
             break
     if not exact(min(runs, key=lambda r: r[0])[1][None]):
         starts = sorted(runs, key=lambda r: r[0])[:POLISHED]
-        for rng, (_, x) in zip(rngs[RESTARTS:], starts):
-            runs.append(_run(cmaes(loss, rng, generations=POLISH_GENERATIONS, sigma=POLISH_SIGMA,
-                                   start=x), POLISH_GENERATIONS, bar))
+        for rng, (_, x) in zip(polish_rngs, starts):
+            _run(cmaes(loss, rng, generations=POLISH_GENERATIONS, sigma=POLISH_SIGMA, start=x),
+                 POLISH_GENERATIONS, bar, runs)
     if bar is not None:
         bar.close()
     candidates = [x for _, x in runs]
@@ -191,17 +201,17 @@ def fit_crawler(table, *, counts=None, seed: int = 0, progress: bool = False) ->
     return _result(sim, rewards, weights, valid, seed, float(full.min()))
 
 
-def _run(search, generations: int, bar) -> tuple[float, np.ndarray]:
-    """Run one CMA-ES search to its end, ticking the progress bar; its best loss and vector."""
+def _run(search, generations: int, bar, runs: list) -> int:
+    """Run one CMA-ES search to its end, ticking the progress bar; append its best
+    ``(loss, vector)`` to ``runs`` and return the generations it used."""
     done, result = 0, (float("inf"), None)
     for result in search:
         done += 1
         if bar is not None:
             bar.update(1)
             bar.set_postfix(error=f"{result[0]:.2f}")
-    if bar is not None:
-        bar.update(generations - done)
-    return result
+    runs.append(result)
+    return done
 
 
 def _full_loss(x, rows, cols, target, w) -> float:
@@ -209,12 +219,11 @@ def _full_loss(x, rows, cols, target, w) -> float:
     return float("inf") if bad[0] else float((np.abs(ticks[0] - target) * w).sum())
 
 
-def compare(sim: CrawlerSim, table, counts=None, *, seed: int = 0, loss: float = float("nan")
-            ) -> FitResult:
+def compare(sim: CrawlerSim, table, counts=None) -> FitResult:
     """The figures of a :class:`FitResult` for any simulator against a measured table."""
     rewards, valid = _table_of(table)
     weights = _weights(rewards, valid, counts)
-    return _result(sim, rewards, weights, valid, seed, loss)
+    return _result(sim, rewards, weights, valid, None, float("nan"))
 
 
 def _result(sim, rewards, weights, valid, seed, loss) -> FitResult:

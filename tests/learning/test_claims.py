@@ -80,13 +80,19 @@ def test_the_recorded_robot_is_the_table_of_the_notes(robot):
 
 
 def test_planning_with_gamma_0_5_gives_a_worse_gait_and_0_9_the_best(robot, sim):
-    for world in (robot, sim):
+    # On the fitted simulator γ 0.9 plans the best gait from A0 (the start) but, from columns
+    # C–E, the D4 ↔ E4 pump (+15, −15: 0 per step); from γ 0.93 on, the best gait from
+    # every start (LAB_SETTINGS has γ 0.95).
+    for world, far_gamma in ((robot, 0.9), (sim, 0.95)):
         best = cl.best_gait(world).reward_per_step
         _, near = cl.value_iteration(world, 0.5)
-        _, far = cl.value_iteration(world, 0.9)
+        _, far = cl.value_iteration(world, far_gamma)
         for start in range(25):
             assert cl.greedy_cycle(near, world, start=start).reward_per_step < best
             assert cl.greedy_cycle(far, world, start=start).reward_per_step == best
+    _, lab = cl.value_iteration(sim, 0.9)
+    assert cl.greedy_cycle(lab, sim, start="A0").reward_per_step == cl.best_gait(sim).reward_per_step
+    assert cl.greedy_cycle(lab, sim, start="E0").cells == ["D4", "E4"]
 
 
 def test_gamma_0_9_learns_the_best_gait_and_0_5_never_on_the_recorded_robot(robot):
@@ -122,13 +128,12 @@ def test_a_300_step_lab_run_rarely_learns_the_best_gait(robot):
 
 
 def test_gamma_claim_on_the_simulator(sim):
-    # A setting robust to the simulator's calibration: α = 1, ε = 0.6, 3000 steps. Measured
-    # γ = 0.9 → 0.99 and γ = 0.5 → 0 (CrawlerSim of commit 32f3da8, best gait 6.83 per step,
-    # where lesson 03's ε = 0.2 from Q = 0 found it in 0 of 200 runs in 2000 steps); with the
-    # recalibrated simulator of 12:28 (best gait 5.00) lesson 03's settings give 0.87 vs 0.
-    result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=[0.5, 0.9], epsilon=0.6)
+    # The fitted simulator (best gait A3 ↔ A4, 5.50), α = 1, ε = 0.6, 3000 steps, 40 runs.
+    # Measured: γ = 0.95 → 1.0, γ = 0.5 → 0; γ = 0.9 → 0.05 (the D4 ↔ E4 pump holds it).
+    result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=[0.5, 0.9, 0.95], epsilon=0.6)
     assert fraction_best(result, gamma=0.5) == 0.0
-    assert fraction_best(result, gamma=0.9) >= 0.85
+    assert fraction_best(result, gamma=0.95) >= 0.9
+    assert fraction_best(result, gamma=0.9) <= 0.2
 
 
 # --- ε: a robot that never explores gets stuck ---------------------------------------------
@@ -149,10 +154,10 @@ def test_epsilon_zero_gets_stuck_and_exploring_finds_the_best_gait_more_often(ro
 
 
 def test_epsilon_claim_on_the_simulator(sim):
-    # measured at 3000 steps, α = 1: ε = 0 → 0, ε = 0.4 → 0.71, ε = 0.6 → 0.99 (commit 32f3da8)
-    result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=0.9, epsilon=[0.0, 0.6])
+    # measured at 3000 steps, α = 1, γ = 0.95 (40 runs): ε = 0 → 0.075, 0.3 → 0.625, 0.6 → 1.0
+    result = batch_run(sim, seeds=40, steps=3000, alpha=1.0, gamma=0.95, epsilon=[0.0, 0.6])
     best = cl.best_gait(sim).reward_per_step
-    assert all(g.reward_per_step < best for g in result.select(epsilon=0.0).greedy_gaits())
+    assert np.mean([g.reward_per_step < best for g in result.select(epsilon=0.0).greedy_gaits()]) >= 0.8
     assert significantly_more(result.select(epsilon=0.6).holds_best(),
                               result.select(epsilon=0.0).holds_best())
 
@@ -170,12 +175,14 @@ def off_best(result, world, alpha):
 @pytest.mark.parametrize("make_world", ["robot", "sim"])
 def test_with_noisy_rewards_a_large_alpha_leaves_the_best_gait_more_often(make_world, robot):
     # Every run starts from the planned values (it already walks the best gait), σ = 3 ticks.
-    # measured, share of steps off the best gait: robot α = 0.1 → 0.05, α = 0.9 → 0.57;
-    # simulator (lesson 03) α = 0.05 → 0.45, α = 0.9 → 0.82
+    # measured, share of steps off the best gait: robot (γ 0.9) α = 0.1 → 0.05, α = 0.9 → 0.57;
+    # the fitted simulator (γ 0.95, where γ 0.9 plans the D4 ↔ E4 pump from columns C–E)
+    # α = 0.05 → 0.0, α = 0.9 → 0.29
     world = NoisyRewards(robot, 3.0) if make_world == "robot" else cl.CrawlerSim(noise=3.0)
     small = 0.1 if make_world == "robot" else 0.05
-    _, planned = cl.value_iteration(world, 0.9)
-    result = batch_run(world, seeds=40, steps=1000, alpha=[small, 0.9], gamma=0.9, epsilon=0.1,
+    gamma = 0.9 if make_world == "robot" else 0.95
+    _, planned = cl.value_iteration(world, gamma)
+    result = batch_run(world, seeds=40, steps=1000, alpha=[small, 0.9], gamma=gamma, epsilon=0.1,
                        Q0=planned, track_gait=True)
     share_small, leaves_small = off_best(result, world, small)
     share_large, leaves_large = off_best(result, world, 0.9)
@@ -192,3 +199,40 @@ def test_the_noisy_world_is_noisy_in_both_samplers(robot):
     states, actions = np.zeros(2000, int), np.ones(2000, int)  # A0, DOWN: reward 0
     _, batch_rewards, _ = world.sample_batch(states, actions, np.random.default_rng(0))
     assert 2.7 < batch_rewards.std() < 3.3 and abs(batch_rewards.mean()) < 0.3
+
+
+# --- the lab's settings and the paper's headline -------------------------------------------
+
+
+def forward_fraction(result, world) -> float:
+    """Share of runs whose final greedy gait (from the run's cell) moves forward on ``world``."""
+    return float(np.mean([g.reward_per_step > 0 for g in result.greedy_gaits(world)]))
+
+
+def test_lab_settings_walk_forward_within_300_actions_on_the_noisy_robot(robot):
+    # The paper's headline: a forward gait in about 30 s (300 actions). Measured over seeds
+    # 0–199: 0.98 (seeds 200–399: 0.97); the paper's α 0.3, γ 0.9, ε 0.1, Q₀ 0 → 0.16.
+    s = cl.LAB_SETTINGS
+    assert set(s) == {"algorithm", "alpha", "gamma", "epsilon", "initial"}
+    noisy = cl.recorded_robot(noise=1.5)
+    lab = batch_run(noisy, s["algorithm"], seeds=200, steps=300, alpha=s["alpha"],
+                    gamma=s["gamma"], epsilon=s["epsilon"], initial=s["initial"])
+    assert forward_fraction(lab, robot) >= 0.95
+    paper = batch_run(noisy, seeds=200, steps=300, alpha=0.3, gamma=0.9, epsilon=0.1, initial=0.0)
+    assert forward_fraction(paper, robot) <= 0.3
+
+
+def test_the_simulators_model_as_a_prior_finds_the_robots_best_gait_at_once():
+    # benchmarks/bench_transfer.py over 100 seeds of 300 steps: median 1 step with the model
+    # prior, against ≥ 300 (most runs never settle) from scratch. Here 40 seeds of 150 steps.
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_transfer.py"
+    spec = importlib.util.spec_from_file_location("bench_transfer", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    steps = np.array([bench.run("model, sim prior", seed, steps=150) for seed in range(40)])
+    scratch = np.array([bench.run("q, scratch", seed, steps=150) for seed in range(40)])
+    assert np.median(steps) <= 30
+    assert np.median(scratch) > 30
