@@ -164,7 +164,7 @@ class TileCoder(FeatureMap):
         """Which tile of each tiling a state falls in, per variable: ``(tilings, dims)`` ints
         (``(N, tilings, dims)`` for many states), each between 0 and ``tiles``."""
         x = self._states(states)
-        # np.minimum/np.maximum: np.clip is several times slower on a single state.
+        # np.minimum/np.maximum: np.clip has more overhead on a single state.
         scaled = (np.minimum(np.maximum(x, self.low), self.high) - self.low) * self._per_width
         # The shifted positions are never negative, so int() rounds them down, like floor.
         return (scaled[..., None, :] + self.offsets).astype(np.int64)

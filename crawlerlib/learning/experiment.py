@@ -264,7 +264,7 @@ class Experiment:
         bar = _progress_bar(budget) if self.progress else None
         try:
             for _ in range(budget):
-                if not self._running.is_set():  # is_set() is much quicker than wait() when running
+                if not self._running.is_set():  # is_set() is cheaper than wait() when running
                     self._running.wait()
                 if self._stop.is_set() or self.step() is None:
                     break

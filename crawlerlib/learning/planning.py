@@ -65,7 +65,7 @@ def _by_action(ufunc, values: np.ndarray) -> np.ndarray:
     """``ufunc`` over the 4 action columns, e.g. the row-wise maximum of an (S, 4) array.
 
     Same result as ``values.max(axis=1)``, but numpy reduces the four columns
-    element-wise much faster than it reduces each short row.
+    element-wise faster than it reduces each short row (benchmarks/bench_core.py).
     """
     return ufunc.reduce([values[:, a] for a in range(values.shape[1])])
 

@@ -65,8 +65,8 @@ def best_indices(values: np.ndarray, mask=None) -> np.ndarray:
 best_actions = best_indices
 
 
-# The helpers below work on plain Python lists: for four numbers that is several times
-# faster than numpy calls, and a policy runs them at every step.
+# The helpers below work on plain Python lists: for four numbers that beats numpy's per-call
+# overhead, and a policy runs them at every step (benchmarks/bench_core.py times the loop).
 
 
 def _as_list(values) -> list:
