@@ -285,7 +285,8 @@ for name, groups in (("VDBE over σ 0.1–10", by_sigma), ("ε-greedy over ε 0.
 # changes the values after every step, so a small σ takes the noise for "still learning"
 # and keeps exploring; a large σ stops exploring early. Whichever knob is less delicate
 # here, neither is free of tuning: what VDBE buys is that its ε *follows* the robot — as
-# the grass run above shows.
+# the slippery-floor run above shows. (`cl.VDBESoftmax`, Tokic & Palm 2011, explores by
+# Softmax instead of uniformly when it explores. VDBE is in the dashboard's policy list.)
 
 # %% [markdown]
 # ## 7. The human trainer shows the way
