@@ -5,6 +5,8 @@ key pressed anywhere else goes to JupyterLab, where ``s`` saves, ``a`` inserts
 a cell and ``d d`` deletes one. ipyevents (a small, well-kept widget library)
 gives a widget the keys while the mouse pointer is over it: it stops each key
 event there (no JupyterLab shortcut, no page scroll) and hands it to Python.
+Notebook 7 looks at its shortcuts before ipyevents sees the key, so the key area
+also carries Lumino's ``data-lm-suppress-shortcuts`` attribute (:data:`MARK_AREA`).
 
 - :class:`KeyArea` — arrow keys and W A S D on an area of the dashboard, with
   a line of text that says whether the area has the keys right now.
@@ -38,6 +40,17 @@ CODES = {"KeyW": Action.UP, "KeyS": Action.DOWN, "KeyA": Action.LEFT, "KeyD": Ac
          "KeyG": "greedy"}
 HAS_KEYS = "⌨ keys on: ← ↑ → ↓ / W A S D, G greedy"
 NO_KEYS = "point here to steer: ← ↑ → ↓ / W A S D"
+#: The attribute that makes Lumino (JupyterLab, Notebook 7) skip its keyboard shortcuts for a key
+#: whose target is inside the element that carries it.
+SUPPRESS_SHORTCUTS = "data-lm-suppress-shortcuts"
+#: Puts :data:`SUPPRESS_SHORTCUTS` on the key area's own element once the front end shows it.
+#: ipywidgets cannot set an attribute on a widget's element, so a hidden image that cannot load
+#: sets it from its ``onerror`` (an HTML widget's content is the page's HTML, and its inline
+#: handlers run; nothing else runs). Where they do not run, nothing breaks: keys still steer,
+#: only Notebook 7's shortcuts are not held back.
+_MARK_SCRIPT = (f"var a=this.closest('.cl-key-area');"
+                f"if(a){{a.setAttribute('{SUPPRESS_SHORTCUTS}','true')}}")
+MARK_AREA = f'<img alt="" src="data:," style="display:none" onerror="{_MARK_SCRIPT}">'
 
 
 def key_action(event: dict):
@@ -97,7 +110,8 @@ class KeyArea:
             text = f'<span style="color:#1565c0"><b>{draw.escape(HAS_KEYS)}</b></span>'
         else:
             text = f'<span style="color:#616161">{draw.escape(NO_KEYS)}</span>'
-        return f'<div style="line-height:1.35">{text}</div>'  # wraps without a widget's tall lines
+        # a div wraps without a widget's tall lines
+        return f'<div style="line-height:1.35">{text}</div>{MARK_AREA}'
 
     def handle(self, event: dict) -> None:
         """Handle one ipyevents event dictionary (keydown, mouseenter, mouseleave)."""

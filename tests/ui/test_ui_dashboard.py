@@ -526,3 +526,19 @@ def test_keys_over_the_robot_steer_the_human_trainer_and_say_when_they_are_on(da
     assert d.env.label(d.env.state) == "B3" and d.experiment.total_steps == 4
     area.handle({"type": "mouseleave"})
     assert "point here to steer" in area.label.value
+
+
+def test_the_key_area_marks_itself_so_that_notebook7_keeps_its_shortcuts_back():
+    """Lumino skips its shortcuts inside an element with data-lm-suppress-shortcuts; the key
+    status line carries the snippet that puts it on the key area (checked in a browser by
+    tests/browser: 'a' over the robot inserts no cell in Notebook 7)."""
+    from crawlerlib.ui.events import MARK_AREA, SUPPRESS_SHORTCUTS, KeyArea
+
+    area = KeyArea([], lambda action: None)
+    assert SUPPRESS_SHORTCUTS == "data-lm-suppress-shortcuts"
+    assert MARK_AREA in area.label.value
+    assert "closest('.cl-key-area')" in MARK_AREA
+    assert f"setAttribute('{SUPPRESS_SHORTCUTS}','true')" in MARK_AREA
+    assert "cl-key-area" in area.widget._dom_classes
+    area.handle({"type": "mouseenter"})
+    assert MARK_AREA in area.label.value  # still there when the line changes
