@@ -11,16 +11,21 @@ values of all similar states.
 :class:`~crawlerlib.learning.qtable.QTable`, so ``EpsilonGreedy``, ``Greedy``
 and ``Softmax`` work unchanged. The learners are observers with the same
 interface as the tabular ones: ``observe(transition) -> td_error``,
-``begin_episode()`` and ``needs_next_action``.
+``begin_episode()`` and ``needs_next_action``. Like them, a learner refuses a
+step it cannot learn from before it changes a weight: a reward that is not a
+finite number (a NaN would spread to every weight), an action that is not one of
+the table's, or a state that is not finite numbers of the right length.
 """
 
 from __future__ import annotations
 
+from numbers import Integral, Real
+
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number, checked_property
+from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.continuous.features import check_feature_map
-from crawlerlib.learning.learners import TRACES
+from crawlerlib.learning.learners import RANGES, TRACES
 
 _CACHE_SIZE = 4  # a step needs the features of the state and of the next state
 
@@ -167,9 +172,9 @@ class LinearQ:
 class _LinearTD:
     """Shared parts of the semi-gradient learners: α, γ, λ, the traces, the update."""
 
-    alpha = checked_property("alpha", 0.0, 1.0, low_open=True)
-    gamma = checked_property("gamma", 0.0, 1.0)
-    lam = checked_property("lam", 0.0, 1.0)
+    alpha = RANGES["alpha"].attribute("alpha")
+    gamma = RANGES["gamma"].attribute("gamma")
+    lam = RANGES["lam"].attribute("lam")
 
     def __init__(self, Q: LinearQ, alpha: float, gamma: float, lam: float,
                  traces: str) -> None:
@@ -191,7 +196,20 @@ class _LinearTD:
         raise NotImplementedError
 
     def observe(self, t) -> float:
-        """Learn from one transition; returns the TD error δ = target − Q(s, a)."""
+        """Learn from one transition; returns the TD error δ = target − Q(s, a).
+
+        Raises:
+            ValueError: the reward is not finite, the action (or the next one) is not
+                an action of ``Q``, or a state is not finite numbers of the right length;
+                nothing is learned from that step.
+        """
+        a, b, n, reward = t.action, t.next_action, self.Q.n_actions, t.reward
+        try:  # quick tests at every step; _problem() finds the words
+            fine = -1 < a < n and (b is None or -1 < b < n) and reward - reward == 0.0
+        except TypeError:  # a reward or an action that is not a number
+            fine = False
+        if not (fine and _whole(a) and (b is None or _whole(b))):  # reward - reward: nan for ±inf
+            raise ValueError(self._problem(t))
         indices, values = self.Q.active(t.state)
         target = self.target(t)  # before the update: it reads the current weights
         delta = target - self.Q.value(t.state, t.action)
@@ -210,6 +228,21 @@ class _LinearTD:
 
     def _keep_traces(self, t) -> float:
         return 1.0
+
+    def _problem(self, t) -> str:
+        """What is wrong with a transition's action or reward, in words."""
+        n = self.Q.n_actions
+        allowed = f"a whole number from 0 to {n - 1} (env.action_space.n is {n})"
+        for name in ("action", "next_action"):
+            value = getattr(t, name)
+            if (value is not None or name == "action") and not (_whole(value) and 0 <= value < n):
+                return f"{name} must be an action of the LinearQ: {allowed}, got {value!r}"
+        shown = f"{float(t.reward):g}" if isinstance(t.reward, Real) else repr(t.reward)
+        state = np.asarray(t.state).tolist() if isinstance(t.state, (np.ndarray, list, tuple)) \
+            else t.state
+        return (f"the environment gave the reward {shown} for action {int(t.action)} in state "
+                f"{state}: a reward must be a finite number; {type(self).__name__} learned "
+                f"nothing from it")
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(alpha={self.alpha:g}, gamma={self.gamma:g}, "
@@ -281,3 +314,8 @@ class LinearQLearning(_LinearTD):
             return 0.0
         values = self.Q.action_values(t.next_state)
         return 1.0 if values[t.next_action] == values.max() else 0.0
+
+
+def _whole(value) -> bool:
+    """True for an int or a numpy integer (not a bool, not a float)."""
+    return type(value) is int or (isinstance(value, Integral) and not isinstance(value, bool))

@@ -254,3 +254,58 @@ def test_the_trace_kinds_are_the_grid_learners_ones():
     from crawlerlib.learning import learners
 
     assert linear.TRACES is learners.TRACES
+
+
+# --- what a learner refuses (issue 13 item 8, as the tabular learners) -----------------------
+
+LEARNERS = [lambda Q: LinearSarsaLambda(Q, lam=0.9), lambda Q: LinearSarsaLambda(Q, lam=0.0),
+            lambda Q: LinearQLearning(Q, lam=0.0), lambda Q: LinearQLearning(Q, lam=0.9)]
+
+
+@pytest.mark.parametrize("make", LEARNERS)
+@pytest.mark.parametrize("reward", [np.nan, np.inf, -np.inf, np.float32("nan"), "1", None])
+def test_a_reward_that_is_not_a_finite_number_is_refused_and_nothing_is_learned(make, reward):
+    Q = tiles_q(initial=-1.0)
+    learner = make(Q)
+    s = np.array([-0.5, 0.0])
+    before = Q.weights.copy()
+    with pytest.raises(ValueError, match=r"reward .* for action 2 in state \[-0\.5, 0\.0\]: a reward "
+                                         r"must be a finite number; Linear\w+ learned nothing"):
+        learner.observe(Transition(s, 2, reward, s, next_action=0))
+    assert np.array_equal(Q.weights, before) and not learner.eligibility.any()
+
+
+@pytest.mark.parametrize("make", LEARNERS)
+@pytest.mark.parametrize("field", ["action", "next_action"])
+@pytest.mark.parametrize("value", [-1, 3, 1.0, True, np.bool_(True), "1"])
+def test_an_action_that_is_not_one_of_the_tables_is_refused(make, field, value):
+    """-1 used to write into the last action's weights without a word."""
+    Q = tiles_q()
+    learner = make(Q)
+    s = np.array([-0.5, 0.0])
+    step = {"action": 1, "next_action": 0, field: value}
+    with pytest.raises(ValueError, match=rf"{field} must be an action of the LinearQ: a whole "
+                                         rf"number from 0 to 2 .*, got {value!r}"):
+        learner.observe(Transition(s, step["action"], -1.0, s, next_action=step["next_action"]))
+    assert not Q.weights.any() and not learner.eligibility.any()
+
+
+@pytest.mark.parametrize("make", LEARNERS)
+@pytest.mark.parametrize("field, state", [("state", [np.nan, 0.0]), ("next_state", [0.0, np.inf]),
+                                          ("state", [0.1, 0.0, 0.0])])
+def test_a_state_that_is_not_finite_numbers_of_the_right_length_is_refused(make, field, state):
+    Q = tiles_q()
+    learner = make(Q)
+    s = np.array([-0.5, 0.0])
+    step = {"state": s, "next_state": s, field: np.array(state)}
+    with pytest.raises(ValueError, match="a state must (be finite numbers|have 2 numbers)"):
+        learner.observe(Transition(step["state"], 1, -1.0, step["next_state"], next_action=0))
+    assert not Q.weights.any()
+
+
+def test_numpy_numbers_are_fine():
+    Q = tiles_q()
+    learner = LinearSarsaLambda(Q, lam=0.0)
+    s = np.array([-0.5, 0.0])
+    assert learner.observe(Transition(s, np.int64(1), np.float32(-1.0), s,
+                                      next_action=np.int32(2))) == -1.0
