@@ -5,6 +5,7 @@ Learning headless, on the simulator or the robot, with a progress bar::
     python -m crawlerlib learn --sim --steps 300 --save q.npz
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --no-learn   # sim → robot
     python -m crawlerlib learn --robot /dev/ttyUSB0 --load q.npz --save q.npz  # learn on
+    python -m crawlerlib learn --robot /dev/ttyUSB0 --protocol auto   # v2 if the robot speaks it
 
 ``--save`` is checked before a robot is connected (a file name in a folder that can be
 written), and refuses to replace a file it did not ``--load`` (a gait learned earlier would
@@ -85,6 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--noise", type=float, default=0.0, help="reward noise in ticks")
     sim.add_argument("--surface", default="tar", help="tar or grass")
     robot = learn.add_argument_group("robot (--robot)")
+    robot.add_argument("--protocol", type=_protocol, default=1, metavar="{1,2,auto}",
+                       help="the robot protocol: 1 (the paper's, default), 2 (sequence numbers "
+                            "and CRC-8; the robot must answer the hello) or auto (2 when the "
+                            "robot speaks it, else 1)")
     robot.add_argument("--baudrate", type=int, default=19200)
     robot.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for a reply")
     robot.add_argument("--startup-timeout", type=float, default=3.0,
@@ -111,6 +116,14 @@ def build_parser() -> argparse.ArgumentParser:
                        help="seconds each notebook may run in all (300)")
     grade.set_defaults(run=_grade)
     return parser
+
+
+def _protocol(text: str) -> int | str:
+    """``--protocol``'s value as ``CrawlerRobot(protocol=...)`` takes it: 1, 2 or "auto"."""
+    choices = {"1": 1, "2": 2, "auto": "auto"}
+    if text not in choices:
+        raise argparse.ArgumentTypeError(f"must be 1, 2 or auto, got {text!r}")
+    return choices[text]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -216,8 +229,9 @@ def _make_env(args):
 
     env = CrawlerRobot(args.robot, args.baudrate, timeout=args.timeout,
                        startup_timeout=args.startup_timeout, strict=args.strict,
-                       invert_encoder=args.invert_encoder, reward_scale=args.reward_scale)
-    return env, f"the robot on {args.robot}"
+                       invert_encoder=args.invert_encoder, reward_scale=args.reward_scale,
+                       protocol=args.protocol)
+    return env, f"the robot on {args.robot} (protocol v{env.protocol_version})"
 
 
 def _learn(args) -> int:

@@ -137,3 +137,51 @@ def test_the_hardware_guides_commands_parse_and_its_greedy_runs_are_greedy():
         args = build_parser().parse_args(shlex.split(line)[3:])
         if "greedy" in intro and args.robot:
             assert args.no_learn and args.load, line  # learning with ε is no greedy run
+
+
+def _versions_heard(robot) -> list:
+    """Spy on the virtual robot: each request it carries out, with its protocol version."""
+    heard, execute = [], robot.firmware.execute
+
+    def spy(command):
+        heard.append((getattr(command, "name", type(command).__name__),
+                      getattr(command, "version", None)))
+        return execute(command)
+
+    robot.firmware.execute = spy
+    return heard
+
+
+@pytest.mark.parametrize("flag, v1_only, speaks, hello", [
+    ([], False, 1, False),                      # the default: v1, as the paper's robot
+    (["--protocol", "1"], False, 1, False),
+    (["--protocol", "2"], False, 2, True),
+    (["--protocol", "auto"], False, 2, True),
+    (["--protocol", "auto"], True, 1, True),    # a v1-only robot: auto falls back to v1
+])
+def test_learn_speaks_the_protocol_it_is_given(flag, v1_only, speaks, hello, capsys):
+    with VirtualRobot(cl.recorded_robot(), transport="crawler", move_time=0, start="A3",
+                      v1_only=v1_only) as robot:
+        heard = _versions_heard(robot)
+        assert main(_robot_args(robot, "--steps", "30", *flag)) == 0
+    out = capsys.readouterr().out
+    assert f"Learned with q_learning for 30 steps on the robot on {robot.url} (protocol v{speaks})" in out
+    walks = [version for kind, version in heard if kind == "WALK_AND_RETURN"]
+    assert len(walks) == 30 and set(walks) == {speaks}
+    assert any(kind == "Hello" for kind, _ in heard) == (hello and not v1_only)
+
+
+def test_protocol_2_with_a_v1_only_robot_is_a_clear_error(capsys):
+    with VirtualRobot(cl.recorded_robot(), transport="crawler", move_time=0, start="A3",
+                      v1_only=True) as robot:
+        assert main(_robot_args(robot, "--steps", "5", "--protocol", "2")) == 1
+        assert not [e for e in robot.log if e.command == "WALK_AND_RETURN"]
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "hello" in err.lower()
+
+
+@pytest.mark.parametrize("value", ["3", "v2", "2.0", ""])
+def test_a_wrong_protocol_is_named(value, capsys):
+    with pytest.raises(SystemExit):
+        main(["learn", "--robot", "crawler://nobody", "--protocol", value])
+    assert f"--protocol: must be 1, 2 or auto, got {value!r}" in capsys.readouterr().err
