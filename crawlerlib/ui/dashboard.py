@@ -469,8 +469,17 @@ class LearningDashboard:
                 self._show_error(error)
                 self._sync(widget, getattr(self.session, setting))
 
+        def from_session(change) -> None:
+            if isinstance(widget, widgets.SelectionSlider):
+                self._syncing = True  # new stops move the slider: not a change of the setting
+                try:
+                    _offer(widget, change["new"])  # e.g. a γ between the slider's stops
+                finally:
+                    self._syncing = False
+            self._sync(widget, change["new"])
+
         widget.observe(to_session, "value")
-        self.session.observe(lambda change: self._sync(widget, change["new"]), setting)
+        self.session.observe(from_session, setting)
 
     def _on_session(self, change) -> None:
         """The session changed a setting or had an event: update what depends on it."""
@@ -998,6 +1007,13 @@ def _font_style(scale: float) -> str:
     rules = ";".join(f"{name}:{size * scale:.0f}px" for name, size in sizes.items())
     return (f"<style>.{_font_class(scale)}{{{rules};font-size:{13 * scale:.0f}px}}"
             f".{_font_class(scale)} .widget-html-content{{font-size:{13 * scale:.0f}px}}</style>")
+
+
+def _offer(slider, value: float) -> None:
+    """Add ``value`` to a selection slider's stops if it is not one of them."""
+    values = [v for _, v in slider.options]
+    if value not in values:
+        slider.options = [(f"{v:g}", v) for v in sorted(set(values) | {value})]
 
 
 def _nearest_speed(speed: float | None) -> int:

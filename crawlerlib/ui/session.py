@@ -59,7 +59,7 @@ ALGORITHMS = tuple(LAB_ALGORITHMS[key] for key in BATCH_ALGORITHMS) + (MODEL_BAS
 WITH_LAMBDA = tuple(LAB_ALGORITHMS[key] for key in WITH_TRACES)
 #: The settings' ranges; a value outside is refused (a slider would clamp it).
 RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
-          "temperature": (0.01, 100.0), "lam": (0.0, 1.0), "sigma": (0.01, 1000.0),
+          "temperature": (0.01, 100.0), "lam": (0.0, 1.0), "sigma": (0.1, 100.0),
           "decay_rate": (0.0, 1.0)}
 DECAYS = ("constant", "exponential", "linear")
 #: VDBE's σ to start with (Tokic 2010; the Teachingbox's default): a change of Q of about

@@ -193,3 +193,18 @@ def test_the_dashboard_links_its_widgets_to_the_session_both_ways():
         assert isinstance(eps, EpsilonGreedy)
     finally:
         dashboard.close()
+
+
+def test_a_gamma_between_the_sliders_stops_is_shown_as_a_stop_of_its_own():
+    pytest.importorskip("ipywidgets")
+    from crawlerlib.ui.dashboard import LearningDashboard
+
+    dashboard = LearningDashboard(_world(), speed=None, seed=0, name="session-gamma-test")
+    try:
+        dashboard.session.gamma = 0.93
+        assert dashboard.gamma_slider.value == 0.93
+        assert dashboard.learner.gamma == 0.93
+        dashboard.gamma_slider.value = 0.5
+        assert dashboard.session.gamma == 0.5
+    finally:
+        dashboard.close()
