@@ -47,18 +47,18 @@ class CrawlerSim(GridEnv):
         down), joint g_x swings the forearm (columns A, B, … from stretched
         forward to folded back). When the arm's tip reaches the ground the body
         tilts up about its rear wheels and the tip grips; moving a joint then
-        drags the body along. The tip grips fully while it pushes the body
-        forward and slides partly while it would pull it back (like an angled
-        claw; on tar it keeps 66 % of that motion), so a move and its reverse do
-        not cancel, as on the real robot. Between two positions both servos move
-        linearly in joint angle, and the body's motion is integrated along that
-        path. On grass the tip slips for part of each stroke and pokes into the
-        ground, so the best gait changes when the surface does. Default
-        geometry (cm, degrees; see :class:`CrawlerGeometry`): wheels of radius
-        2.3, wheelbase 14, shoulder 11.68 ahead of and 7.46 above the rear axle,
-        upper arm 7.13, forearm 5.74, shoulder from +24.26° (row 0) to −46.2°
-        (last row), elbow from −32.35° (column A) to −73.27° (last column),
-        1 encoder tick = 1 mm. The tip touches the ground in the last row only.
+        drags the body along. Friction decides how much: the farther ahead the
+        tip, the less of the body's weight it carries and the sooner it slides;
+        it slides sooner when pulling the body back than when pushing it, and a
+        claw at the tip grips or skids depending on where it points. So a move
+        and its reverse do not cancel, as on the real robot. Between two
+        positions both servos move linearly in joint angle, and the body's
+        motion is integrated along that path. On grass the tip slips for part
+        of each stroke and pokes into the ground, so the best gait changes when
+        the surface does. The default geometry and ground are fitted to the
+        paper's recorded robot (``cl.fit_crawler``; the values and the physics
+        are in docs/crawler_model.md): the tip first touches on the way down
+        from row 1 and the best gait is a planted wiggle, like the robot's.
 
     Action Space:
         ``Discrete(4)``: ``Action.UP=0, DOWN=1, LEFT=2, RIGHT=3``, one joint by
@@ -85,7 +85,7 @@ class CrawlerSim(GridEnv):
     Arguments:
         rows, cols: positions of joint g_y and g_x (5 × 5 like the paper's robot;
             UC Berkeley's crawler has 9 × 13).
-        geometry: a :class:`CrawlerGeometry` (default: the calibrated robot).
+        geometry: a :class:`CrawlerGeometry` (default: the one fitted to the recorded robot).
         noise: standard deviation of the reward noise in ticks (≥ 0).
         surface: ``"tar"``, ``"grass"`` or a :class:`Surface` (e.g. a fitted one).
         surface_change_at: after this many steps of an episode the ground turns
@@ -324,7 +324,7 @@ class CrawlerSim(GridEnv):
 
 
 def _check_geometry(geometry: CrawlerGeometry | None, rows: int, cols: int) -> CrawlerGeometry:
-    """The geometry (default: the calibrated one), with the tip ahead of the rear axle in
+    """The geometry (default: the fitted one), with the tip ahead of the rear axle in
     every cell: the model needs that, since the body pivots about the rear axle."""
     if geometry is None:
         return CrawlerGeometry()

@@ -14,10 +14,12 @@ The model is quasi-static (no momentum). The body rests on its rear wheels and
 either its front wheels or the arm's tip: if the tip would be below the ground
 with the body level, the body pitches nose-up about the rear axle until the tip
 is on the ground. A planted tip grips the ground, so moving the joints moves the
-body; a tip in the air moves nothing. How much of the tip's stroke moves the
-body depends on the surface (``grip``, and ``back_grip`` for backward pulls) and
-on the claw at the tip, whose grip depends on which way it points (it digs in
-when dragged against its point and skids when dragged along it). Between two
+body; a tip in the air moves nothing. Coulomb friction decides whether the tip
+holds: it carries less of the body's weight the farther ahead it is, so beyond
+its holding reach it slides and the body stands. The reach is shorter for
+backward pulls (the surface's ``back_grip``) and depends on the claw at the
+tip, which digs in when dragged against its point and skids when dragged along
+it. A holding tip moves the body by ``grip`` of its stroke. Between two
 grid positions the servos move both joints linearly in joint angle, and the
 displacement is integrated along that path in sub-steps.
 """
