@@ -20,14 +20,17 @@ from numbers import Real
 
 import numpy as np
 
-from crawlerlib._validate import check_choice, check_int, check_number
+from crawlerlib._validate import check_choice, check_int
 from crawlerlib.learning.helpers import Range
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 
+#: The temperatures Softmax accepts: below, it is Greedy; above, RandomPolicy.
+MIN_TEMPERATURE, MAX_TEMPERATURE = 1e-6, 1e9
 #: The policies' parameters and their allowed ranges (``batch_run`` and the dashboard read them).
 RANGES = {
     "epsilon": Range(0.0, 1.0, shown=(0.0, 1.0)),
     "decay_rate": Range(0.0, 1.0, high_open=True, shown=(0.0, 0.999)),
+    "temperature": Range(MIN_TEMPERATURE, MAX_TEMPERATURE, shown=(0.01, 100.0)),
 }
 
 _ALL_POSSIBLE: dict[int, np.ndarray] = {}
@@ -229,7 +232,7 @@ class EpsilonGreedy(Policy):
 
     @min_epsilon.setter
     def min_epsilon(self, value: float) -> None:
-        checked = check_number("min_epsilon", value, 0, 1)
+        checked = RANGES["epsilon"].check("min_epsilon", value)
         if checked > self.epsilon:
             raise ValueError(f"min_epsilon ({checked:g}) must not be above epsilon "
                              f"({self.epsilon:g}): ε decays down to min_epsilon, so start with "
@@ -289,10 +292,6 @@ class EpsilonGreedy(Policy):
         return f"EpsilonGreedy(epsilon={self.epsilon:g}, decay={self.decay!r})"
 
 
-#: The temperatures Softmax accepts: below, it is Greedy; above, RandomPolicy.
-MIN_TEMPERATURE, MAX_TEMPERATURE = 1e-6, 1e9
-
-
 class Softmax(Policy):
     """Boltzmann exploration: P(a) ∝ exp(Q(s, a) / temperature).
 
@@ -315,7 +314,7 @@ class Softmax(Policy):
             raise ValueError(f"temperature must be between {MIN_TEMPERATURE:g} and "
                              f"{MAX_TEMPERATURE:g}, got {value!r} (colder is cl.Greedy, "
                              f"hotter is cl.RandomPolicy: use those)")
-        self._temperature = check_number("temperature", value, MIN_TEMPERATURE, MAX_TEMPERATURE)
+        self._temperature = RANGES["temperature"].check("temperature", value)
 
     def probabilities(self, state, mask=None) -> np.ndarray:
         values = self._action_values(state)

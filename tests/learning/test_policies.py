@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.learning.policies import best_actions
+from crawlerlib.learning.policies import best_actions, best_indices
 
 UP, DOWN, LEFT, RIGHT = cl.Action
 
@@ -47,7 +47,8 @@ def test_ties_among_best_actions_are_broken_at_random(Q):
     Q[4] = [3.0, 1.0, 3.0, 3.0]
     greedy = cl.EpsilonGreedy(Q, epsilon=0.0, seed=3)
     assert close(frequencies(greedy, 4, None), np.array([1, 0, 1, 1]) / 3)
-    assert list(best_actions(Q[4], [1, 1, 0, 1])) == [0, 3]
+    assert list(best_indices(Q[4], [1, 1, 0, 1])) == [0, 3]
+    assert best_actions is best_indices  # the older name still works
     assert close(frequencies(cl.Greedy(Q, seed=3), 4, [1, 1, 0, 1]), np.array([0.5, 0, 0, 0.5]))
 
 
@@ -298,3 +299,19 @@ def test_a_human_trainer_drives_an_agent_while_q_learning_watches():
     experiment.run(max_steps=4)
     assert experiment.history.action == [RIGHT, RIGHT, LEFT, LEFT]
     assert Q[0, RIGHT] == 1.0 and Q[1, RIGHT] == 2.0
+
+
+def test_the_policies_check_their_parameters_against_policies_ranges():
+    from crawlerlib.learning.policies import MAX_TEMPERATURE, MIN_TEMPERATURE, RANGES
+
+    Q = cl.QTable(cl.GridWorld(2, 2))
+    eps = cl.EpsilonGreedy(Q, 0.5)
+    for name in ("epsilon", "decay_rate"):
+        low, high = RANGES[name].shown
+        setattr(eps, name, low)
+        setattr(eps, name, high)  # a slider's ends are allowed
+    with pytest.raises(ValueError, match=r"decay_rate must be .*, got 1"):
+        eps.decay_rate = 1
+    assert RANGES["temperature"][:2] == (MIN_TEMPERATURE, MAX_TEMPERATURE)
+    low, high = RANGES["temperature"].shown
+    assert cl.Softmax(Q, low).temperature == low and cl.Softmax(Q, high).temperature == high
