@@ -374,10 +374,10 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:
         parser.error(f"cannot read --sim {args.sim}: {error}")
     with robot:
-        print(f"Virtual crawler robot on {robot.url}  (Ctrl+C stops)", flush=True)
-        print(f"  in Python: env = cl.CrawlerRobot({robot.url!r})", flush=True)
         shown = 0
-        try:
+        try:  # Ctrl+C may come as soon as the first line is out, even during the second
+            print(f"Virtual crawler robot on {robot.url}  (Ctrl+C stops)", flush=True)
+            print(f"  in Python: env = cl.CrawlerRobot({robot.url!r})", flush=True)
             while robot.error is None:
                 time.sleep(0.2)
                 if args.verbose:
