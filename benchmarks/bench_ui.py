@@ -10,7 +10,9 @@ Rows:
   the same picture drawn with matplotlib (Agg: ``imshow`` and the numbers),
   the alternative the apps do not use;
 - the dashboard's learning throughput while it redraws every picture at 20
-  frames per second, against the same background runner not drawing at all.
+  frames per second, against the same background runner not drawing at all;
+- a step through the widget-free ``LearningSession`` against the same experiment
+  stepped bare (the session's own cost).
 
 Widgets here have no front end (no kernel), so the frame's trip to the browser
 is not counted; the throttle keeps that to at most 20 messages per picture a
@@ -136,8 +138,39 @@ def throughput_row(seconds: float = 1.5, rounds: int = 3) -> dict:
     }
 
 
+def session_row(steps: int = 5000, rounds: int = 5) -> dict:
+    """A step through the widget-free LearningSession (what the dashboard's runner calls) against
+    the same experiment stepped bare: what the session's checks and observers cost."""
+    from crawlerlib.ui.session import LearningSession
+
+    session = LearningSession(cl.CrawlerSim(noise=1.0, seed=0), algorithm="Q-learning", seed=0)
+    env = cl.CrawlerSim(noise=1.0, seed=0)
+    Q = cl.QTable(env, session.initial)
+    agent = cl.Agent(cl.EpsilonGreedy(Q, session.epsilon, seed=0))
+    agent.add_observer(cl.QLearning(Q, session.alpha, session.gamma))
+    bare = cl.Experiment(agent, env, episodes=10**9, steps=session.steps, seed=0, history_limit=50_000)
+    bare.add_step_observer(lambda experiment, record: None)  # the dashboard's views, drawing nothing
+    through, plain = [], []
+    for _ in range(rounds):  # alternate, so a busy moment hurts both
+        plain.append(steps / _seconds(bare.step, steps))
+        through.append(steps / _seconds(session.step, steps))
+    value, baseline = statistics.median(through), statistics.median(plain)
+    return {
+        "name": "LearningSession.step, steps/s",
+        "value": value, "baseline": baseline, "ratio": value / baseline, "goal": "ratio ≥ 0.9",
+        "notes": "CrawlerSim, Q-learning, ε-greedy; baseline: the same Experiment stepped bare",
+    }
+
+
+def _seconds(function, repeat: int) -> float:
+    start = time.perf_counter()
+    for _ in range(repeat):
+        function()
+    return time.perf_counter() - start
+
+
 def measure() -> list[dict]:
-    return frame_rows() + [throughput_row()]
+    return frame_rows() + [throughput_row(), session_row()]
 
 
 if __name__ == "__main__":

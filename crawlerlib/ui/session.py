@@ -405,18 +405,19 @@ class LearningSession:
 
     def step(self):
         """One step of the experiment; ``None`` when the human trainer waits for a move."""
+        human = self.policies["Human trainer"]
         with self.lock:
             policy = self.agent.policy
-            if self.waiting:
+            if policy is human and not human.queue:
                 record = None
             else:
                 try:
                     record = self.experiment.step()
                 except NothingQueued:
                     record = None  # every queued move was impossible: wait for the next push
-        if isinstance(policy, HumanTrainer) and policy.skipped:
-            names = ", ".join(Action(a).name for a in policy.skipped)
-            policy.skipped.clear()
+        if policy is human and human.skipped:
+            names = ", ".join(Action(a).name for a in human.skipped)
+            human.skipped.clear()
             self.say(f"skipped {names}: not possible from {self.env.label(self.env.state)}")
         return record
 
@@ -434,7 +435,7 @@ class LearningSession:
         """Step observer (inside the step, under the lock)."""
         transition = record.transition
         self.rewards.append(float(transition.reward))
-        if self.recording and self.demonstration is not None:
+        if self.recording:
             epsilon = contracts.loggable_parameters(self.agent.policy).get("epsilon", np.nan)
             self.demonstration.append(record.episode, transition, record.td_error, epsilon)
         for callback in self._step_observers:
