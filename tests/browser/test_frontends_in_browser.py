@@ -81,12 +81,11 @@ def check_slider_acts(dash: Dashboard) -> None:
     assert dash.kernel("dashboard.running") == "True", "moving ε stopped the run"
 
 
-def check_keys_move_the_robot(dash: Dashboard, notebook: Notebook | None = None, *,
-                              contained: bool = True) -> None:
-    """Over the robot, W A S D and the arrow keys move it one cell each, and (``contained``)
-    nothing else happens: the key goes no further than the dashboard (not to the notebook's
-    shortcuts: no saved file, no inserted or deleted cell, no other cell selected), and the
-    page does not scroll."""
+def check_keys_move_the_robot(dash: Dashboard, notebook: Notebook | None = None) -> None:
+    """Over the robot, W A S D and the arrow keys move it one cell each, and nothing else
+    happens: the key goes no further than the dashboard (not to the notebook's shortcuts: no
+    saved file, no inserted or deleted cell, no other cell selected), and the page does not
+    scroll."""
     dash.pause()
     cells = notebook.cell_count() if notebook else None
     dirty = notebook.is_dirty() if notebook else None
@@ -105,15 +104,13 @@ def check_keys_move_the_robot(dash: Dashboard, notebook: Notebook | None = None,
         after = int(dash.kernel("dashboard.env.state"))
         assert after == expected, f"{key!r} from state {state} should reach {expected}, reached {after}"
         assert dash.steps() == before + 1, f"{key!r}: one key, one step"
-        if not contained:
-            continue
         assert dash.page.evaluate("() => window.clPastDashboard") == [], f"{key!r} got past the dashboard"
         assert dash.page.evaluate("el => el.contains(document.activeElement)",
                                   dash.part("key-area").element_handle()), \
             f"{key!r} moved the focus out of the dashboard (the notebook took the key)"
         assert _scroll_positions(dash.page) == scrolled, f"{key!r} scrolled the page"
     assert dash.kernel("dashboard.policy_dropdown.value") == "Human trainer"
-    if notebook and contained:
+    if notebook:
         assert notebook.cell_count() == cells, "a key reached the notebook: a cell was inserted or deleted"
         assert notebook.is_dirty() == dirty, "a key reached the notebook: it was saved"
 
@@ -170,17 +167,16 @@ def test_lesson_dashboard_in_notebook7(open_notebook7, note):
     dash.set_policy("ε-greedy")
     check_start_animates(dash, "Notebook 7, lesson 00", note)
     check_slider_acts(dash)
-    # The robot moves; that the keys also stay in the dashboard is the next test (it fails).
-    check_keys_move_the_robot(dash, nb, contained=False)
+    check_keys_move_the_robot(dash, nb)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Notebook 7 handles its shortcuts in the capture phase on the document (JupyterLab 4 in the "
-    "bubble phase), before ipyevents' own capture listener can stop the key: over the robot, "
-    "'a' inserts a cell and the arrow keys select another one. Lumino skips shortcuts for a "
-    "target inside an element with data-lm-suppress-shortcuts; the key area needs one."))
 def test_keys_in_notebook7_stay_in_the_dashboard(open_notebook7):
-    """The issue's repro in Notebook 7: 'a' over the robot must not insert a cell."""
+    """The issue's repro in Notebook 7: 'a' over the robot must not insert a cell.
+
+    Notebook 7 handles its shortcuts in the capture phase on the document (JupyterLab 4 in
+    the bubble phase), before ipyevents' own capture listener can stop the key; the key
+    area carries Lumino's ``data-lm-suppress-shortcuts`` for that.
+    """
     nb = open_notebook7("notebooks/present.ipynb")
     nb.run_all()
     nb.page.locator(".jp-OutputArea-output .cl-dashboard .cl-robot svg").first.wait_for(timeout=120_000)
