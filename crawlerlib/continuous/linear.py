@@ -208,7 +208,9 @@ class _LinearTD:
             fine = -1 < a < n and (b is None or -1 < b < n) and reward - reward == 0.0
         except TypeError:  # a reward or an action that is not a number
             fine = False
-        if not (fine and _whole(a) and (b is None or _whole(b))):  # reward - reward: nan for ±inf
+        # reward - reward is nan for ±inf; type() is int first: the usual case, with no call
+        if not (fine and (type(a) is int or _whole(a))
+                and (b is None or type(b) is int or _whole(b))):
             raise ValueError(self._problem(t))
         indices, values = self.Q.active(t.state)
         target = self.target(t)  # before the update: it reads the current weights
