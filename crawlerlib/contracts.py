@@ -22,6 +22,7 @@ from crawlerlib.learning.contracts import (
     hears_episodes,
     missing,
 )
+from crawlerlib.learning.helpers import q_values
 
 __all__ = ["Environment", "EpisodeObserver", "Observer", "Policy", "TabularWorld", "hears_episodes",
            "loggable_parameters", "missing", "q_values"]
@@ -41,8 +42,3 @@ def loggable_parameters(policy: Any) -> dict[str, float]:
     if isinstance(epsilon, (int, float)) and not math.isnan(float(epsilon)):
         return {"epsilon": float(epsilon)}
     return {}
-
-
-def q_values(Q: Any):
-    """The ``(S, 4)`` array of action values of a QTable, or the array itself."""
-    return Q.values if hasattr(Q, "values") else Q

@@ -15,6 +15,7 @@ from crawlerlib.draw.svg import (
     escape,
     number,
 )
+from crawlerlib.learning.helpers import running_mean
 
 # --- charts ----------------------------------------------------------------------------------
 
@@ -75,14 +76,9 @@ def line_chart(lines: Sequence[tuple[Sequence[float], str, str]], *, width: floa
 
 
 def running_average(values: Sequence[float], window: int) -> np.ndarray:
-    """The mean of the last ``window`` values at every step (fewer at the start)."""
-    v = np.asarray(values, dtype=float)
-    if v.size == 0:
-        return v
-    sums = np.cumsum(np.insert(v, 0, 0.0))
-    idx = np.arange(1, len(v) + 1)
-    start = np.maximum(idx - window, 0)
-    return (sums[idx] - sums[start]) / (idx - start)
+    """The mean of the last ``window`` values at every step (fewer at the start): the learning
+    loop's :func:`~crawlerlib.learning.helpers.running_mean`, for one curve."""
+    return running_mean(values, window)
 
 
 def reward_plot(rewards: Sequence[float], *, window: int = 20, last: int = 300,

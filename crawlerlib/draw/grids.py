@@ -26,6 +26,7 @@ from crawlerlib.draw.svg import (
     escape,
     number,
 )
+from crawlerlib.learning.helpers import greedy_mask
 from crawlerlib.worlds.actions import ACTION_ARROWS, N_ACTIONS, Action
 from crawlerlib.worlds.labels import column_letters, parse_cell
 
@@ -463,12 +464,10 @@ def _greedy_badge(cx: float, cy: float, c: float, action: int) -> str:
 
 
 def best_actions(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Bool ``(..., 4)``: the best possible actions of every cell — none where all
-    possible actions are equal (nothing to point at yet, e.g. before learning)."""
-    values, valid = np.asarray(values, dtype=float), np.asarray(valid, dtype=bool)
-    candidates = np.where(valid, values, -np.inf)
-    top = candidates.max(axis=-1, keepdims=True)
-    best = valid & (np.abs(candidates - top) <= 1e-12)
+    """Bool ``(..., 4)``: the best possible actions of every cell (the arrows drawn) — none
+    where all possible actions are equal (nothing to point at yet, e.g. before learning)."""
+    best = greedy_mask(values, valid, tol=1e-12)
+    valid = np.asarray(valid, dtype=bool)
     undecided = (best.sum(-1) == valid.sum(-1)) & (valid.sum(-1) > 1)
     return best & ~undecided[..., None]
 

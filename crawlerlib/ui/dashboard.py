@@ -8,7 +8,7 @@ background thread (:class:`~crawlerlib.ui.runner.Runner`), so the notebook
 stays responsive; the pictures are redrawn at most 20 times a second.
 
 Tabs: *Policy* (ε-greedy with decay, Softmax, Greedy, Human trainer),
-*Algorithm* (every learner of ``batch.ALGORITHMS``: Q-learning, SARSA, Expected SARSA, Q(λ),
+*Algorithm* (every learner of the registry ``learners.LEARNERS``: Q-learning, SARSA, Expected SARSA, Q(λ),
 SARSA(λ); and model-based value iteration;
 the initial Q value), *Human trainer* (move buttons; the arrow keys and W A S D
 over the robot; record a demonstration and replay it into the learner),

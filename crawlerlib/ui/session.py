@@ -33,11 +33,11 @@ import numpy as np
 
 from crawlerlib import contracts
 from crawlerlib._validate import check_choice, check_int, check_number
-from crawlerlib.learning import learners as learner_classes
 from crawlerlib.learning.agent import Agent
-from crawlerlib.learning.batch import ALGORITHMS as BATCH_ALGORITHMS
-from crawlerlib.learning.batch import WITH_TRACES
 from crawlerlib.learning.experiment import Experiment, History
+from crawlerlib.learning.learners import LEARNERS, learner_info
+from crawlerlib.learning.learners import RANGES as LEARNER_RANGES
+from crawlerlib.learning.policies import RANGES as POLICY_RANGES
 from crawlerlib.learning.policies import EpsilonGreedy, Greedy, HumanTrainer, NothingQueued, Softmax
 from crawlerlib.learning.qtable import QTable
 from crawlerlib.ui.environments import SERIAL, Environments
@@ -46,21 +46,19 @@ from crawlerlib.worlds.actions import N_ACTIONS, Action
 POLICIES = ("ε-greedy", "Softmax", "Greedy", "Human trainer", "VDBE")
 #: Policies that also watch the steps (an observer of the agent as well as its policy).
 WATCHING = ("VDBE",)
-#: The names shown for ``batch_run``'s algorithm keys (a key without a name shows as itself).
-ALGORITHM_LABELS = {"q_learning": "Q-learning", "sarsa": "SARSA", "expected_sarsa": "Expected SARSA",
-                    "q_lambda": "Q(λ)", "sarsa_lambda": "SARSA(λ)"}
 #: The label of model-based learning (value iteration on the rewards seen so far).
 MODEL_BASED = "Model-based"
-#: ``batch_run``'s algorithm key → the session's label (``cl.LAB_SETTINGS`` uses the keys).
-LAB_ALGORITHMS = {key: ALGORITHM_LABELS.get(key, key) for key in BATCH_ALGORITHMS}
+#: The registry's learner names (``cl.LAB_SETTINGS`` and ``batch_run`` use them) → the labels shown.
+LAB_ALGORITHMS = {info.name: info.label for info in LEARNERS.values()}
 LAB_ALGORITHMS["model_based"] = MODEL_BASED
-#: The algorithms, by label: every learner of ``crawlerlib.learning.batch.ALGORITHMS``, then model-based.
-ALGORITHMS = tuple(LAB_ALGORITHMS[key] for key in BATCH_ALGORITHMS) + (MODEL_BASED,)
-WITH_LAMBDA = tuple(LAB_ALGORITHMS[key] for key in WITH_TRACES)
-#: The settings' ranges; a value outside is refused (a slider would clamp it).
-RANGES = {"alpha": (0.01, 1.0), "gamma": (0.0, 0.999), "epsilon": (0.0, 1.0),
-          "temperature": (0.01, 100.0), "lam": (0.0, 1.0), "sigma": (0.1, 100.0),
-          "decay_rate": (0.0, 1.0)}
+#: The algorithms, by label: every learner of the registry (:data:`crawlerlib.learning.learners.LEARNERS`),
+#: then model-based learning.
+ALGORITHMS = tuple(info.label for info in LEARNERS.values()) + (MODEL_BASED,)
+WITH_LAMBDA = tuple(info.label for info in LEARNERS.values() if info.needs_lambda)
+#: The settings' ranges (the ends the sliders show); a value outside is refused (a slider would clamp it).
+RANGES = {**{name: LEARNER_RANGES[name].shown for name in ("alpha", "gamma", "lam")},
+          **{name: POLICY_RANGES[name].shown for name in ("epsilon", "temperature", "decay_rate")},
+          "sigma": (0.1, 100.0)}
 DECAYS = ("constant", "exponential", "linear")
 #: VDBE's σ to start with (Tokic 2010; the Teachingbox's default): a change of Q of about
 #: σ ticks counts as "still learning".
@@ -103,13 +101,7 @@ def make_learner(algorithm: str, Q, *, alpha: float, gamma: float, lam: float, p
         from crawlerlib.learning.model_based import ModelBasedLearner
 
         return ModelBasedLearner(Q, gamma=min(gamma, 0.999))
-    key = next(key for key, label in LAB_ALGORITHMS.items() if label == algorithm)
-    kind = getattr(learner_classes, BATCH_ALGORITHMS[key])
-    if key == "expected_sarsa":
-        return kind(Q, policy, alpha, gamma)
-    if key in WITH_TRACES:
-        return kind(Q, alpha, gamma, lam)
-    return kind(Q, alpha, gamma)
+    return learner_info(algorithm).make(Q, alpha=alpha, gamma=gamma, lam=lam, policy=policy)
 
 
 def check_q_table(Q, world) -> None:
