@@ -27,6 +27,7 @@ from crawlerlib.contracts import q_values as q_values_of
 from crawlerlib.draw.charts import running_average
 from crawlerlib.draw.grids import best_actions
 from crawlerlib.draw.robot import body_outline
+from crawlerlib.draw.svg import number
 from crawlerlib.worlds.actions import ACTION_DELTAS, N_ACTIONS
 from crawlerlib.worlds.labels import column_letters
 
@@ -75,13 +76,6 @@ def _valid(world, Q, values) -> np.ndarray:
     return np.isfinite(values)
 
 
-def _short(value: float) -> str:
-    """A number short enough for a small cell: ``17``, ``-3.5``, ``0.4``."""
-    if abs(value) >= 10 or value == int(value):
-        return f"{value:.0f}"
-    return f"{value:.1f}"
-
-
 def _arrows(ax, best: np.ndarray, cols: int, length: float, **style) -> None:
     """Arrows from the cell centres towards the best actions (``best``: bool ``(S, 4)``)."""
     s, a = np.nonzero(best)
@@ -91,7 +85,7 @@ def _arrows(ax, best: np.ndarray, cols: int, length: float, **style) -> None:
               scale_units="xy", scale=1, **style)
 
 
-def q_values(Q, world=None, *, ax=None, fmt=_short, fontsize: float | None = None):
+def q_values(Q, world=None, *, ax=None, fmt=number, fontsize: float | None = None):
     """Four Q-values per cell (the paper's Fig. 4): triangles coloured by value, the numbers, and
     an arrow for the greedy action.
 

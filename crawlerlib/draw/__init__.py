@@ -19,6 +19,7 @@ from crawlerlib.draw.charts import (
     running_average,
 )
 from crawlerlib.draw.grids import (
+    EDITOR_ORDER,
     GAIT_OFFSETS,
     Q_KEY,
     REWARD_KEY,
@@ -53,7 +54,8 @@ from crawlerlib.draw.svg import (
 )
 
 __all__ = [
-    "CURRENT_FILL", "ERROR_HTML", "FONT", "GAIT_COLORS", "GAIT_OFFSETS", "NEGATIVE", "POSITIVE",
+    "CURRENT_FILL", "EDITOR_ORDER", "ERROR_HTML", "FONT", "GAIT_COLORS", "GAIT_OFFSETS", "NEGATIVE",
+    "POSITIVE",
     "Q_KEY", "REWARD_KEY", "SELECTED_STROKE", "TERMINAL_FILL", "ZERO", "best_actions",
     "body_outline", "cell_at", "color", "colors", "document", "error_html", "escape", "gait_bars",
     "grid_width", "line_chart", "number", "q_values", "reward_plot", "reward_table", "robot",

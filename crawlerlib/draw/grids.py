@@ -32,6 +32,9 @@ from crawlerlib.worlds.labels import column_letters, parse_cell
 
 # --- the grid --------------------------------------------------------------------------------
 
+#: The order the Teachingbox editor shows a cell's four moves in (the fields, the legend).
+EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
+
 #: Shared styles of the grid drawings. The class names are prefixed (``cl-``) and the rules
 #: are the same in every drawing, because a page shows many SVGs and their styles mix.
 #: The numbers at the cells' sides get a white halo, so they stay legible over fills and gait lines.

@@ -24,6 +24,7 @@ import numpy as np
 
 from crawlerlib import draw
 from crawlerlib._validate import check_number
+from crawlerlib.draw.grids import EDITOR_ORDER  # noqa: F401 - the editor's name since before draw/
 from crawlerlib.learning.evaluation import best_gait, greedy_cycle
 from crawlerlib.ui.events import CellClicks
 from crawlerlib.ui.runner import Throttle
@@ -36,8 +37,6 @@ from crawlerlib.worlds.labels import cell_label, parse_cell
 PLANNED = "the gait your model plans"
 #: Legend lines the drawing keeps free for the gaits (two each), so it never changes size.
 LEGEND_LINES = 4
-#: The editor shows the four rewards in the Teachingbox order.
-EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
 VIEWS = (("Rewards", "rewards"), ("Q-values", "q"))
 
 
