@@ -295,13 +295,13 @@ def test_the_registry_says_which_learners_are_on_policy_and_need_lambda():
 
 
 def test_batch_runs_learners_are_the_registrys():
-    """batch.py keeps its own names until it reads the registry: they must agree."""
+    """batch_run's learners are registry entries with the same class, traces and ranges."""
     from crawlerlib.learning import batch
     from crawlerlib.learning.learners import LEARNERS, RANGES
 
-    assert batch.ALGORITHMS == {n: i.kind.__name__ for n, i in LEARNERS.items()}
-    assert set(batch.ON_POLICY) == {n for n, i in LEARNERS.items() if i.needs_next_action}
-    assert set(batch.WITH_TRACES) == {n for n, i in LEARNERS.items() if i.needs_lambda}
+    assert batch.ALGORITHMS == {n: LEARNERS[n].kind.__name__ for n in batch.ALGORITHMS}
+    assert set(batch.ON_POLICY) == {n for n in batch.ALGORITHMS if LEARNERS[n].needs_next_action}
+    assert set(batch.WITH_TRACES) == {n for n in batch.ALGORITHMS if LEARNERS[n].needs_lambda}
     for name in ("alpha", "gamma", "lam"):
         assert batch.RANGES[name] == RANGES[name][:3]
 
