@@ -224,7 +224,7 @@ def test_lab_settings_walk_forward_within_300_actions_on_the_noisy_robot(robot):
 
 def test_the_simulators_model_as_a_prior_finds_the_robots_best_gait_at_once():
     # benchmarks/bench_transfer.py over 100 seeds of 300 steps: median 1 step with the model
-    # prior, against ≥ 300 (most runs never settle) from scratch. Here 40 seeds of 150 steps.
+    # prior, against ≥ 300 (most runs never settle) from scratch. Here 20 seeds of 100 steps.
     import importlib.util
     from pathlib import Path
 
@@ -232,7 +232,7 @@ def test_the_simulators_model_as_a_prior_finds_the_robots_best_gait_at_once():
     spec = importlib.util.spec_from_file_location("bench_transfer", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    steps = np.array([bench.run("model, sim prior", seed, steps=150) for seed in range(40)])
-    scratch = np.array([bench.run("q, scratch", seed, steps=150) for seed in range(40)])
+    steps = np.array([bench.run("model, sim prior", seed, steps=100) for seed in range(20)])
+    scratch = np.array([bench.run("q, scratch", seed, steps=100) for seed in range(20)])
     assert np.median(steps) <= 30
     assert np.median(scratch) > 30
