@@ -189,7 +189,7 @@ class GaitTracker:
 
     def __init__(self, Q, world) -> None:
         self.Q = Q
-        self.world = world.to_gridworld() if hasattr(world, "to_gridworld") else world
+        self.world = as_gridworld(world)
         self.best = best_gait(self.world)
         self.series: list[float] = []
         self._parts = _world_parts(self.world)  # the world is fixed: compute its model once

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crawlerlib._validate import check_int, check_number
+from crawlerlib.worlds.gridworld import as_gridworld
 from crawlerlib.worlds.model import TabularModel
 
 
@@ -28,11 +29,12 @@ def model_of(world) -> TabularModel:
     """The :class:`TabularModel` of a GridWorld, a CrawlerSim (its expected table) or a model."""
     if isinstance(world, TabularModel):
         return world
-    if hasattr(world, "model"):
+    if callable(getattr(world, "model", None)):
         return world.model()
-    if hasattr(world, "to_gridworld"):
-        return world.to_gridworld().model()
-    raise ValueError(f"expected a GridWorld, CrawlerSim or TabularModel, got {world!r}")
+    try:
+        return as_gridworld(world).model()  # a CrawlerSim: its expected table
+    except ValueError:
+        raise ValueError(f"expected a GridWorld, CrawlerSim or TabularModel, got {world!r}") from None
 
 
 @dataclass(frozen=True)
