@@ -823,23 +823,14 @@ class LearningDashboard:
         Returns:
             The :class:`~crawlerlib.worlds.fitting.FitResult` (with ``wait``).
         """
-        data = self.robot_measurements()
-        if data is None:
-            raise ValueError("nothing measured on a robot yet: choose the Virtual robot or the Serial "
-                             "robot in the Environment tab, let it move (Start, or the human "
-                             "trainer's keys), then press Fit simulator")
-        table, counts = data
-        seed = (self.seed or 0) if seed is None else seed
-        tried = int((counts > 0).sum())
+        tried = int((self.session.fit_data()[1] > 0).sum())
         self.fit_status.value = draw.escape(f"fitting the simulator to {tried} measured moves … "
-                                           "(this can take a minute)")
+                                            "(this can take a minute)")
         self.fit_button.disabled = True
 
         def fit():
-            from crawlerlib.worlds.fitting import fit_crawler
-
             try:
-                result = fit_crawler(table, counts=counts, seed=seed)
+                result = self.session.fit_simulator(seed=seed)
                 self._offer_fit(result)
                 return result
             except Exception as error:
@@ -854,8 +845,7 @@ class LearningDashboard:
         return None
 
     def _offer_fit(self, result) -> None:
-        """Make a fit's simulator a choice of the Environment tab."""
-        self.session.offer_fit(result)
+        """Make a fit's simulator (already kept by the session) a choice of the Environment tab."""
         options = KINDS + (FITTED,)
         if tuple(self.environment_buttons.options) != options:
             current = self.environment_buttons.value

@@ -517,6 +517,36 @@ class LearningSession:
             return data
         return self._robot_measured
 
+    def fit_simulator(self, *, seed: int | None = None):
+        """Fit the simulator to what the robot measured (``cl.fit_crawler``) and keep it as the
+        fitted simulation (:meth:`offer_fit`); returns the fit's result.
+
+        Args:
+            seed: the search's seed (default: the session's seed, or 0).
+
+        Raises:
+            ValueError: when no robot has measured anything yet.
+        """
+        from crawlerlib.worlds.fitting import fit_crawler
+
+        table, counts = self.fit_data()
+        result = fit_crawler(table, counts=counts, seed=(self.seed or 0) if seed is None else seed)
+        self.offer_fit(result)
+        return result
+
+    def fit_data(self):
+        """``(table, counts)`` to fit the simulator to (:meth:`robot_measurements`).
+
+        Raises:
+            ValueError: when no robot has measured anything yet, saying how to measure.
+        """
+        data = self.robot_measurements()
+        if data is None:
+            raise ValueError("nothing measured on a robot yet: choose the Virtual robot or the Serial "
+                             "robot in the Environment tab, let it move (Start, or the human "
+                             "trainer's keys), then press Fit simulator")
+        return data
+
     def offer_fit(self, result) -> None:
         """Keep a fit of the simulator (``cl.fit_crawler``'s result) as the fitted simulation."""
         with self.lock:
