@@ -61,21 +61,33 @@ def sweep_table(result, by: str | None = None, *, world=None, last: int = 100,
     groups = [(None, result)] if by is None else \
         [(v, result.select(**{by: v})) for v in np.unique(result.param(by))]
     tracked = result.gait_rewards is not None
-    head = f"{by or '':>8} | runs | best gait | forward | gait/step | last {last} steps"
-    head += " | steps at best" if tracked else ""
-    lines = [head, "-" * len(head)]
+    head = [by or "", "runs", "best gait", "forward", "gait/step", f"last {last} steps"]
+    head += ["steps at best"] if tracked else []
+    rows = []
     for value, group in groups:
         s = summary(group, world, last)
-        name = "all" if value is None else f"{value:g}"
-        line = (f"{name:>8} | {s['runs']:>4} | {s['best']:>4} ({s['best'] / s['runs']:>4.0%}) | "
-                f"{s['forward'] / s['runs']:>6.0%}  | {s['gait']:>9.2f} | {s['reward']:>9.2f}")
-        if tracked:
-            line += f"     | {s['at_best']:>8.0%}"
-        lines.append(line)
+        cells = ["all" if value is None else f"{value:g}", f"{s['runs']}",
+                 f"{s['best']} ({s['best'] / s['runs']:.0%})", f"{s['forward'] / s['runs']:.0%}",
+                 f"{s['gait']:.2f}", f"{s['reward']:.2f}"]
+        cells += [f"{s['at_best']:.0%}"] if tracked else []
+        gait = None
         if show_gait:
             common, count = Counter(str(g) for g in group.greedy_gaits(world)).most_common(1)[0]
-            lines.append(f"{'':>8}   most common gait ({count} runs): {common}")
+            gait = f"most common gait ({count} runs): {common}"
+        rows.append((cells, gait))
+    widths = [max([len(h)] + [len(cells[i]) for cells, _ in rows]) for i, h in enumerate(head)]
+    header = columns(head, widths)
+    lines = [header, "-" * len(header)]
+    for cells, gait in rows:
+        lines.append(columns(cells, widths))
+        if gait is not None:
+            lines.append(" " * (widths[0] + 3) + gait)
     return "\n".join(lines)
+
+
+def columns(cells: list[str], widths: list[int]) -> str:
+    """One line of a table: each cell right-aligned in its column, columns split by ``|``."""
+    return " | ".join(cell.rjust(width) for cell, width in zip(cells, widths))
 
 
 def finite(Q) -> np.ndarray:
