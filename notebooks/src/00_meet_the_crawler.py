@@ -122,9 +122,10 @@ print(f"the repeated cycle A4 → B4 → B3 → A3 → A4: {' + '.join(f'({r:g})
 # (B3 → A3) and pressing the tip down again (A3 → A4). Read each move's reward above:
 # which ones push the body forward, which pull it back? The last line adds up one cycle.
 #
-# In the dashboard you can do the same with buttons (or the keys W A S D) — it draws the
-# robot as it moves and fills in the rewards it sees. Choose the *Human trainer* tab and
-# press the arrows. (The dashboard comes alive when you run the notebook; here it makes
+# In the dashboard you can do the same with buttons (or the arrow keys and W A S D while
+# the mouse pointer is over the robot) — it draws the robot as it moves and fills in the
+# rewards it sees. Choose the *Human trainer* tab and press the arrows. Learning is off
+# here: this lesson only looks at the rewards. (The dashboard comes alive when you run the notebook; here it makes
 # the same twelve moves so that the notebook shows something.)
 
 # %% tags=["nbval-ignore-output"]

@@ -322,10 +322,12 @@ print(f"reward per step with the saved table: {reuse.rewards.mean():.2f} "
 # robot learns, the reward table filling in, the Q-values and the reward curve. Press
 # Start, then move the sliders; try carrying the robot onto grass yourself: in the
 # *Environment* tab. (Here it learns 300 steps so that the notebook shows something.)
+# Its Q-table starts at 0, as in this lesson (`initial=0.0`); without it the dashboard
+# starts from the lab's settings, `cl.LAB_SETTINGS`, whose optimistic Q₀ lesson 04 explains.
 
 # %% tags=["nbval-ignore-output"]
 dashboard = cl.ui.LearningDashboard(cl.CrawlerSim(noise=1.0), alpha=0.5, gamma=0.9, epsilon=0.2,
-                                    seed=0)
+                                    initial=0.0, seed=0)
 dashboard.run(300)
 dashboard
 

@@ -318,12 +318,16 @@ print(f"reward per step over its last 1000 steps: {history.rewards[-1000:].mean(
 # `tests/notebooks/test_lesson_claims.py` checks.) Random exploration finds the gait too —
 # look at the ε = 0.5 line — but pays for it with a random move every other step, for the
 # whole run; the demonstration costs 23 moves, once.
-# In the dashboard: choose the *Human trainer* tab, press the arrows (or W A S D), then
-# switch the policy back to Greedy or ε-greedy. *Record* keeps your demonstration, so
-# you can replay it into a fresh learner.
+# In the dashboard: choose the *Human trainer* tab, press the arrows (or the arrow keys
+# and W A S D while the mouse pointer is over the robot), then switch the policy back to
+# Greedy or ε-greedy. *Record* keeps your demonstration, so you can replay it into a
+# fresh learner. The dashboard below starts like the robot above (Q₀ = 0, α 0.5, γ 0.9):
+# its own default is the lab's optimistic Q₀ (`cl.LAB_SETTINGS`), with which a greedy
+# robot explores without any help (section 4).
 
 # %% tags=["nbval-ignore-output"]
-dashboard = cl.ui.LearningDashboard(world, policy="Human trainer", epsilon=0.0, seed=1)
+dashboard = cl.ui.LearningDashboard(world, policy="Human trainer", alpha=0.5, gamma=0.9, epsilon=0.0,
+                                    initial=0.0, seed=1)
 for move in ["DOWN"] * 3 + ["RIGHT", "DOWN", "LEFT", "UP"] * 5:
     dashboard.push(move)
 dashboard.set_policy("Greedy")
