@@ -221,7 +221,7 @@ def test_svg_module_needs_no_ipywidgets():
     import subprocess
     import sys
 
-    code = ("import sys, crawlerlib.ui.svg as s, crawlerlib as cl; s.reward_table(cl.recorded_robot()); "
+    code = ("import sys, crawlerlib.draw as s, crawlerlib as cl; s.reward_table(cl.recorded_robot()); "
             "assert 'ipywidgets' not in sys.modules and 'matplotlib' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
 

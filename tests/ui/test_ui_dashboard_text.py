@@ -11,8 +11,8 @@ import pytest
 
 import crawlerlib as cl
 import crawlerlib.ui.dashboard as dashboard_module
+from crawlerlib import draw as svg
 from crawlerlib.robot.virtual import VirtualRobot
-from crawlerlib.ui import svg
 from crawlerlib.ui.dashboard import GAMMAS, LearningDashboard, _measured
 from crawlerlib.worlds.crawler import CrawlerSim
 

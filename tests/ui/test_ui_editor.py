@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
+from crawlerlib import draw
 from crawlerlib.ui.editor import RewardEditor
 from crawlerlib.worlds.crawler import CrawlerSim
 
@@ -244,8 +245,8 @@ def test_the_drawing_keeps_its_size_when_gaits_are_shown_or_grow():
     assert svg_size(editor.picture.value) == plain
     long = cl.Gait([f"{c}{r}" for c, r in zip("AABBCCDDEEDDCCBB", [0, 1] * 8)][:12], 1.25)
     options = dict(legend_lines=4, explain=True)
-    assert svg_size(cl.ui.svg.reward_table(world, gaits={"best": long, "learned": long}, **options)) == plain
-    legend = [t.text for t in ET.fromstring(cl.ui.svg.reward_table(world, gaits={"best": long}, **options))
+    assert svg_size(draw.reward_table(world, gaits={"best": long, "learned": long}, **options)) == plain
+    legend = [t.text for t in ET.fromstring(draw.reward_table(world, gaits={"best": long}, **options))
               .iter(f"{{{NS['s']}}}text") if t.get("class") == "legend"]
     assert len(legend) == 2 and " ".join(legend).count("→") == 12  # wrapped, nothing lost
 
@@ -275,7 +276,7 @@ def test_gait_arrows_do_not_cover_the_numbers(view):
     if view == "q":
         root = ET.fromstring(cl.ui.svg.q_values(Q, world, gaits=gaits))
     else:
-        root = ET.fromstring(cl.ui.svg.reward_table(world, gaits=gaits))
+        root = ET.fromstring(draw.reward_table(world, gaits=gaits))
     lines = [e for e in root.iter(f"{{{NS['s']}}}line") if e.get("class") == "gait"]
     numbers = [t for t in root.iter(f"{{{NS['s']}}}text")
                if any(c in (t.get("class") or "") for c in ("cl-up", "cl-down", "cl-left", "cl-right"))]
