@@ -25,10 +25,15 @@ _APPS = {
     "Runner": "crawlerlib.ui.runner",
 }
 
+#: Modules that ``crawlerlib.ui.<name>`` finds without an import of their own (none needs ipywidgets).
+_MODULES = ("session", "svg")
+
 __all__ = list(_APPS)
 
 
 def __getattr__(name: str):
+    if name in _MODULES:
+        return importlib.import_module(f"crawlerlib.ui.{name}")
     module = _APPS.get(name)
     if module is None:
         raise AttributeError(f"module 'crawlerlib.ui' has no attribute {name!r}")
@@ -44,4 +49,4 @@ def __getattr__(name: str):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_APPS))
+    return sorted(set(globals()) | set(_APPS) | set(_MODULES))

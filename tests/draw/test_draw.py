@@ -64,3 +64,10 @@ def test_the_plots_running_mean_is_the_drawings_running_average():
     values = np.array([1.0, 3.0, -2.0, 4.0, 0.5])
     assert np.allclose(plots.running_mean(values, 2), draw.running_average(values, 2))
     assert np.allclose(draw.running_average(values, 2), [1.0, 2.0, 0.5, 1.0, 2.25])
+
+
+def test_ui_svg_and_ui_session_are_found_as_attributes():
+    import crawlerlib as cl
+
+    assert cl.ui.svg.reward_table is draw.reward_table
+    assert cl.ui.session.LearningSession.__name__ == "LearningSession"

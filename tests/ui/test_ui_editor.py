@@ -274,7 +274,7 @@ def test_gait_arrows_do_not_cover_the_numbers(view):
     gait = cl.Gait(["A3", "B3", "B4", "A4"], 5.75)
     gaits = {"learned": gait, "best": gait}  # both on the same cells: the worst case
     if view == "q":
-        root = ET.fromstring(cl.ui.svg.q_values(Q, world, gaits=gaits))
+        root = ET.fromstring(draw.q_values(Q, world, gaits=gaits))
     else:
         root = ET.fromstring(draw.reward_table(world, gaits=gaits))
     lines = [e for e in root.iter(f"{{{NS['s']}}}line") if e.get("class") == "gait"]
