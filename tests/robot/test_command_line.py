@@ -185,3 +185,18 @@ def test_a_wrong_protocol_is_named(value, capsys):
     with pytest.raises(SystemExit):
         main(["learn", "--robot", "crawler://nobody", "--protocol", value])
     assert f"--protocol: must be 1, 2 or auto, got {value!r}" in capsys.readouterr().err
+
+
+def test_a_learner_added_to_the_registry_is_offered_by_the_cli(monkeypatch, capsys):
+    """Adding a learner means editing the registry only: the CLI picks it up."""
+    pytest.importorskip("crawlerlib.worlds.crawler")
+    from crawlerlib.learning.learners import LearnerInfo
+
+    class Backwards(cl.Sarsa):
+        """A test learner: SARSA under another name."""
+
+    monkeypatch.setitem(LEARNERS, "backwards", LearnerInfo("backwards", Backwards, "Backwards",
+                                                           on_policy=True))
+    assert main(["learn", "--sim", "--algorithm", "backwards", "--steps", "20", "--seed", "1",
+                 "--no-progress"]) == 0
+    assert "Learned with backwards for 20 steps on the simulator" in capsys.readouterr().out
