@@ -27,32 +27,29 @@ import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.learning.evaluation import Gait, best_gait, greedy_cycle, steps_to_hold
-from crawlerlib.learning.learners import TRACES
+from crawlerlib.learning.helpers import greedy_mask, q_values, running_mean
+from crawlerlib.learning.learners import LEARNERS, TRACES
+from crawlerlib.learning.learners import RANGES as LEARNER_RANGES
 from crawlerlib.learning.planning import model_of
 from crawlerlib.learning.policies import DECAYS
+from crawlerlib.learning.policies import RANGES as POLICY_RANGES
 from crawlerlib.worlds.actions import N_ACTIONS
 
+#: The registry's learners whose update :class:`_BatchLearner` vectorises (its ``next_value``).
+_VECTORISED = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
 #: The learners ``batch_run`` knows, by name, and the single-agent classes they match.
-ALGORITHMS = {
-    "q_learning": "QLearning",
-    "sarsa": "Sarsa",
-    "expected_sarsa": "ExpectedSarsa",
-    "q_lambda": "QLambda",
-    "sarsa_lambda": "SarsaLambda",
-}
-ON_POLICY = ("sarsa", "sarsa_lambda", "q_lambda")  # need the next action before updating
-WITH_TRACES = ("q_lambda", "sarsa_lambda")
+ALGORITHMS = {name: LEARNERS[name].kind.__name__ for name in _VECTORISED}
+#: Those that need the next action before updating, and those with eligibility traces.
+ON_POLICY = tuple(name for name in ALGORITHMS if LEARNERS[name].needs_next_action)
+WITH_TRACES = tuple(name for name in ALGORITHMS if LEARNERS[name].needs_lambda)
 #: At most this many runs per call (all seeds × all parameter combinations): memory stays bounded.
 MAX_RUNS = 100_000
 
-#: Allowed range of each parameter that may be given as a list: (low, high, low_open).
-RANGES = {
-    "alpha": (0.0, 1.0, True),
-    "gamma": (0.0, 1.0, False),
-    "epsilon": (0.0, 1.0, False),
-    "initial": (None, None, False),
-    "lam": (0.0, 1.0, False),
-}
+#: Allowed range of each parameter that may be given as a list: (low, high, low_open),
+#: the learners' and the policy's (learners.RANGES, policies.RANGES).
+RANGES = {name: (r.low, r.high, r.low_open) for name, r in
+          {**LEARNER_RANGES, "epsilon": POLICY_RANGES["epsilon"]}.items()}
+RANGES["initial"] = (None, None, False)
 
 
 @dataclass
@@ -105,11 +102,7 @@ class BatchResult:
     def mean_curve(self, window: int = 1) -> np.ndarray:
         """Mean reward per step over the runs; ``window > 1`` also averages over that many steps."""
         window = check_int("window", window, 1, self.rewards.shape[1])
-        curve = self.rewards.mean(axis=0)
-        if window == 1:
-            return curve
-        sums = np.cumsum(np.concatenate([[0.0], curve]))
-        return (sums[window:] - sums[:-window]) / window
+        return running_mean(self.rewards.mean(axis=0), window, partial=False)
 
     def greedy_gaits(self, world=None) -> list[Gait]:
         """The gait each run's final greedy policy walks from the run's last cell
@@ -230,7 +223,7 @@ def _check_list(name: str, value) -> list[float]:
 
 def _check_table(Q0, valid: np.ndarray) -> np.ndarray:
     """A starting Q-table of the environment's shape, with finite values."""
-    table = np.asarray(Q0.values if hasattr(Q0, "values") else Q0, dtype=float)
+    table = np.asarray(q_values(Q0), dtype=float)
     if table.shape != valid.shape:
         raise ValueError(f"Q0 must have shape {valid.shape} (states × actions), got {table.shape}")
     table = np.where(valid, table, 0.0)  # value iteration marks impossible moves -inf
@@ -336,8 +329,7 @@ class _BatchLearner:
         """ε-greedy for every run: random among the possible actions with probability ε,
         else random among the best ones (ties broken at random, as ``cl.EpsilonGreedy``)."""
         valid = self.valid[state]
-        q = np.where(valid, self.Q[self.runs, state], -np.inf)
-        best = q == q.max(axis=1, keepdims=True)
+        best = greedy_mask(self.Q[self.runs, state], valid)
         explore = self.rng.random(len(state)) < epsilon
         allowed = np.where(explore[:, None], valid, best)
         keys = np.where(allowed, self.rng.random(valid.shape), -1.0)
@@ -346,8 +338,7 @@ class _BatchLearner:
     def probabilities(self, state: np.ndarray, epsilon: np.ndarray) -> np.ndarray:
         """ε-greedy action probabilities ``(runs, 4)`` (for Expected SARSA)."""
         valid = self.valid[state]
-        q = np.where(valid, self.Q[self.runs, state], -np.inf)
-        best = q == q.max(axis=1, keepdims=True)
+        best = greedy_mask(self.Q[self.runs, state], valid)
         explore = epsilon[:, None] * valid / valid.sum(axis=1, keepdims=True)
         return explore + (1.0 - epsilon[:, None]) * best / best.sum(axis=1, keepdims=True)
 
@@ -381,8 +372,7 @@ class _BatchLearner:
         self.E *= keep[:, None, None]
 
     def is_greedy(self, state, action) -> np.ndarray:
-        q = np.where(self.valid[state], self.Q[self.runs, state], -np.inf)
-        return q[self.runs, action] == q.max(axis=1)
+        return greedy_mask(self.Q[self.runs, state], self.valid[state])[self.runs, action]
 
 
 class _GaitTracker:
