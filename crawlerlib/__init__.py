@@ -69,7 +69,7 @@ _LAZY = {
     "LinearSarsaLambda": "crawlerlib.continuous",
     "LinearQLearning": "crawlerlib.continuous",
 }
-_SUBPACKAGES = ("ui", "plots", "robot", "lessons", "continuous")
+_SUBPACKAGES = ("ui", "draw", "plots", "robot", "lessons", "continuous")
 
 
 def __getattr__(name: str):
