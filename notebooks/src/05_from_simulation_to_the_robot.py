@@ -20,9 +20,10 @@
 # byte, exactly as the crawler's radio module does — here on a local network port
 # (`socket://127.0.0.1:…`, which the serial driver opens like a port, on every operating
 # system; `python -m crawlerlib.robot.virtual` in a terminal serves it on a real
-# pseudo-terminal device such as `/dev/pts/3` instead). Its body is the table recorded from the paper's real robot, so it
-# behaves like the real one — not like our simulator. With a real crawler, replace the
-# virtual robot's address by the robot's port (see section 6).
+# pseudo-terminal device such as `/dev/pts/3` instead). Its body is the table recorded
+# from the paper's real robot, read with a real encoder's noise, so it behaves like the
+# real one — not like our simulator. With a real crawler, replace the virtual robot's
+# address by the robot's port (see section 7).
 
 # %%
 import crawlerlib as cl
@@ -81,15 +82,19 @@ cl.lessons.check_parse_reply(parse_reply)
 #
 # ## 3. Connect to the (virtual) robot
 #
-# Start the virtual robot (in a background thread, on a free port of this computer). Like
-# the hardware, it reads its encoder with noise (σ = 1.5 ticks); `move_time=0` makes its
-# moves instant for this notebook — the hardware, and the virtual robot by default, take
-# 0.1 s. Then connect
+# Start the virtual robot (in a background thread, on a free port of this computer). By
+# default it is the paper's robot as recorded, and like the hardware it reads its encoder
+# with noise (σ = 1.5 ticks), so two readings of the same move can differ. One thing is
+# changed, `move_time=0`, and only for time: the hardware's servos take 0.1 s a move (300
+# moves: the paper's 30 s), and so does the virtual robot by default, but this notebook
+# makes over three thousand moves on virtual robots — more than five minutes at that
+# pace (the cells that close the robots count the moves) — and must run in seconds; with
+# `move_time=0` each move is instant. Then connect
 # `cl.CrawlerRobot`, the Gymnasium environment that speaks the protocol. It is a normal
 # environment, like the simulator: `reset`, `step`, `valid_actions`…
 
 # %%
-virtual = cl.VirtualRobot(cl.recorded_robot(), transport="tcp", move_time=0, seed=0).start()
+virtual = cl.VirtualRobot(transport="tcp", move_time=0, seed=0).start()   # noisy, like the hardware
 robot = cl.CrawlerRobot(virtual.url, baudrate=19200)
 state, info = robot.reset()
 print("connected; the robot reports that its arm is in", robot.label(state))
@@ -131,7 +136,7 @@ cl.lessons.check_greedy_action(greedy_action)
 
 # %%
 evaluation = cl.Experiment(cl.Agent(cl.Greedy(Q, seed=0)), robot, steps=200, seed=0).run()
-real = cl.recorded_robot()    # the table the virtual robot's body is made of
+real = cl.recorded_robot()    # the table the virtual robot's body is made of (without its noise)
 real_best = cl.best_gait(real)
 on_robot_gait = cl.greedy_cycle(Q, real, start=robot.state)
 print(f"in simulation this gait earned {sim_gait.reward_per_step:.2f} per step")
@@ -190,19 +195,27 @@ print(cl.lessons.race_summary(starts, noisy_robot))
 # Always close the port when done (the next program that wants the robot needs it):
 
 # %%
+moves = int(robot.move_counts.sum())
 robot.close()
 virtual.stop()
-print("closed")
+print(f"closed after {moves} moves (at the hardware's 0.1 s a move: {moves * 0.1:.0f} s)")
 
 # %% [markdown]
 # ## 6. Calibrate your simulator
 #
 # Your lab's robot is not the paper's: here it walks on a slippery floor (every move that
 # pushes the body forward earns half, every move that pulls it back costs half as much
-# again). Connect it, and walk the simulator's plan on it, greedily, learning off:
+# again). Connect it, and walk the simulator's plan on it, greedily, learning off.
+#
+# This one robot reads its encoder **without noise**, on purpose: its rewards are small
+# (its best gait earns 1.25 ticks per step, against 5.75 on the lab floor), so the
+# encoder's σ = 1.5 ticks would drown them: with that noise, the fit below, made from
+# the same 600 random moves, gives a simulator whose plan walks *backwards* here
+# (`tests/notebooks/test_lesson_claims.py` checks). On a real slippery floor you would
+# measure much longer.
 
 # %%
-slippery = cl.lessons.slippery_floor(cl.recorded_robot())
+slippery = cl.lessons.slippery_floor(cl.recorded_robot())   # exact readings: see above
 other = cl.VirtualRobot(slippery, transport="tcp", move_time=0, seed=1).start()
 robot2 = cl.CrawlerRobot(other.url, baudrate=19200)
 robot2.reset()
@@ -236,6 +249,7 @@ robot2.reset()
 walk = cl.Experiment(cl.Agent(cl.Greedy(planned_on(fitted), seed=0)), robot2, steps=200, seed=0).run()
 print(f"the fitted simulator's best gait: {cl.best_gait(fitted)}")
 print(f"its plan on the slippery robot:  {walk.rewards[20:].mean():.2f} per step")
+print(f"this robot made {int(robot2.move_counts.sum())} moves")
 robot2.close()
 other.stop()
 
@@ -266,7 +280,7 @@ other.stop()
 # %% tags=["nbval-ignore-output"]
 saved = cl.QTable.load(cl.lessons.scratch_folder() / "simulation_q.npz", env=sim)
 dashboard = cl.ui.LearningDashboard(sim, Q=saved, epsilon=0.2, seed=0,
-                                    virtual_options={"world": cl.recorded_robot(), "move_time": 0})
+                                    virtual_options={"noise": 1.5, "seed": 0, "move_time": 0})
 dashboard.use_environment("Virtual robot")
 dashboard.evaluate_greedily()
 dashboard.run(200)
@@ -278,6 +292,7 @@ dashboard
 # %%
 print("the dashboard is learning on:", dashboard.environments.kind)
 print("its greedy gait on the robot:", cl.greedy_cycle(dashboard.Q, real, start=dashboard.env.state))
+print("the dashboard's virtual robot made", int(dashboard.env.move_counts.sum()), "moves")
 dashboard.use_environment("Simulation")   # disconnects the robot
 print("back to:", dashboard.environments.kind)
 

@@ -213,11 +213,24 @@ def sim_learned():
                         gamma=lab["gamma"], epsilon=lab["epsilon"], initial=lab["initial"])
 
 
-def test_05_the_simulators_policy_walks_forward_on_the_robot_with_learning_off(robot, sim_learned):
-    """Set down in the cell where the simulator left off (the lesson's robot is in A1, where its
-    seed's table walks forward; from A0 some tables wander into cells they never learned)."""
-    walked = [cl.greedy_cycle(q, robot, start=int(s)).reward_per_step
-              for q, s in zip(sim_learned.Q, sim_learned.states)]
+def walk_greedily(q, world, start: int, steps: int, seed: int) -> np.ndarray:
+    """The rewards of ``steps`` greedy moves over the possible ones (learning off) from ``start``."""
+    world.reset(seed=seed, options={"start": world.label(start)})
+    values = np.where(world.valid, finite(q), -np.inf)
+    state, rewards = start, []
+    for _ in range(steps):
+        state, reward, *_ = world.step(int(np.argmax(values[state])))
+        rewards.append(reward)
+    return np.array(rewards)
+
+
+def test_05_the_simulators_policy_walks_forward_on_the_robot_with_learning_off(sim_learned):
+    """On the noisy robot (σ 1.5, as the lesson's virtual robot), set down in the cell where the
+    simulator left off (the lesson's robot is in A1, where its seed's table walks forward; from A0
+    some tables wander into cells they never learned): 200 greedy moves, the first 20 not counted."""
+    noisy = cl.recorded_robot(noise=1.5)
+    walked = [walk_greedily(q, noisy, int(s), 200, seed)[20:].mean()
+              for q, s, seed in zip(sim_learned.Q, sim_learned.states, SEEDS)]
     assert np.mean(np.array(walked) > 0) >= 0.9
 
 
@@ -236,8 +249,10 @@ def test_05_learning_on_from_the_simulators_values_beats_scratch(sim_learned):
     assert near[0] > near[1] + 0.2
 
 
-def slippery_measured():
-    slippery = cl.lessons.slippery_floor(cl.recorded_robot())
+def slippery_measured(slippery=None):
+    """Lesson 05's slippery robot (exact readings unless ``slippery`` says otherwise), measured
+    in 600 random moves."""
+    slippery = cl.lessons.slippery_floor(cl.recorded_robot()) if slippery is None else slippery
     other = cl.VirtualRobot(slippery, transport="tcp", move_time=0, seed=1).start()
     try:
         robot2 = cl.CrawlerRobot(other.url, baudrate=19200)
@@ -262,6 +277,15 @@ def test_05_the_stored_fit_fits_the_slippery_robot_and_its_plan_walks_forward_th
     assert error < 5.0                                            # ticks per move
     assert planned_gait(cl.CrawlerSim(), slippery).reward_per_step < 0            # the default sim's plan
     assert planned_gait(fitted, slippery).reward_per_step >= 0.9 * cl.best_gait(slippery).reward_per_step
+
+
+def test_05_with_encoder_noise_the_slippery_robots_fit_plans_a_backward_gait():
+    """Why lesson 05's slippery robot reads without noise: measured with σ 1.5 in the same 600
+    random moves, the fit's plan walks backwards there."""
+    slippery = cl.lessons.slippery_floor(cl.recorded_robot(noise=1.5))
+    _, measured = slippery_measured(slippery)
+    fitted = cl.fit_crawler(measured, seed=0).sim
+    assert planned_gait(fitted, slippery).reward_per_step < 0
 
 
 def test_05_fitting_again_gives_a_plan_that_walks_forward_on_the_slippery_robot():
