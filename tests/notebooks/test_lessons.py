@@ -114,11 +114,23 @@ def test_student_version_hides_the_solutions(solution):
             assert cell.outputs == [] and cell.execution_count is None
 
 
+def verdict_text(cell) -> str:
+    """The text of the verdicts a check cell displayed (not the cell's other output, such as a
+    warning a kernel thread wrote to stderr while the cell ran)."""
+    return "".join(o["data"].get("text/plain", "") for o in cell.outputs
+                   if VERDICT_MIMETYPE in o.get("data", {}))
+
+
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=ids(SOLUTIONS))
-def test_student_version_runs_and_every_check_says_not_done(solution, tmp_path):
-    """A student who runs the notebook before writing anything gets "not done yet", no traceback."""
+def test_student_version_runs_and_every_check_says_not_done(solution, tmp_path, monkeypatch):
+    """A student who runs the notebook before writing anything gets "not done yet", no traceback.
+
+    The kernel gets an IPython folder of its own (IPYTHONDIR), so it shares no history
+    database with kernels that other tests or programs run at the same time.
+    """
     import shutil
 
+    monkeypatch.setenv("IPYTHONDIR", str(tmp_path / "ipython"))
     student = authoring.student_path(solution)
     copy = tmp_path / student.name
     shutil.copy(student, copy)
@@ -127,9 +139,9 @@ def test_student_version_runs_and_every_check_says_not_done(solution, tmp_path):
     for i, cell in enumerate(code):
         assert not any(o.get("output_type") == "error" for o in cell.outputs), cell.source
         if i and authoring.EXERCISE in code[i - 1].metadata.get("tags", []):
-            text = output_text(cell)
-            assert text.startswith(TODO) and "not done yet" in text, f"{cell.source}\n{text}"
-            assert [r["passed"] for r in verdicts(cell)] == [False]
+            assert [r["passed"] for r in verdicts(cell)] == [False], f"{cell.source}\n{output_text(cell)}"
+            text = verdict_text(cell)
+            assert text.startswith(TODO) and "not done yet" in text, f"{cell.source}\n{output_text(cell)}"
 
 
 # --- the generator itself ------------------------------------------------------------------
