@@ -49,13 +49,8 @@ class GridEnv(gym.Env):
         self.n_states = self.rows * self.cols
         self.walls = np.zeros((self.rows, self.cols, N_ACTIONS), dtype=bool)
         if walls is not None:
-            walls = np.asarray(walls, dtype=bool)
-            if walls.shape != self.walls.shape:
-                raise ValueError(f"walls must have shape {self.walls.shape}, got {walls.shape}")
-            self.walls[...] = walls
-        self.start = parse_cell(start, self.rows, self.cols)
-        if max_steps is not None:
-            max_steps = check_int("max_steps", max_steps, 1)
+            self.walls[...] = self._checked_walls(walls)
+        self.start = start
         self.max_steps = max_steps
         if render_mode not in (None, "ansi"):
             raise ValueError(f"render_mode must be None or 'ansi', got {render_mode!r}")
@@ -86,11 +81,49 @@ class GridEnv(gym.Env):
         """Labels of all states, in state order."""
         return list(self._labels)
 
+    @property
+    def start(self) -> tuple[int, int]:
+        """The start cell ``(row, col)``; set it as ``"A3"``, ``(row, col)`` or an index."""
+        return self._start
+
+    @start.setter
+    def start(self, cell: object) -> None:
+        self._start = parse_cell(cell, self.rows, self.cols)
+
+    @property
+    def max_steps(self) -> int | None:
+        """Episode length limit (at least 1), or ``None`` for none."""
+        return self._max_steps
+
+    @max_steps.setter
+    def max_steps(self, value: int | None) -> None:
+        self._max_steps = None if value is None else check_int("max_steps", value, 1)
+
+    def neighbour(self, cell: object, action: int) -> tuple[int, int] | None:
+        """The cell ``action`` leads to from ``cell`` when no wall is in the way, or ``None``
+        when it would leave the grid."""
+        row, col = parse_cell(cell, self.rows, self.cols)
+        d_row, d_col = ACTION_DELTAS[check_action(action)]
+        r, c = row + int(d_row), col + int(d_col)
+        return (r, c) if 0 <= r < self.rows and 0 <= c < self.cols else None
+
+    def _checked_walls(self, walls: object) -> np.ndarray:
+        """``walls`` as a bool array of this grid's shape ``(rows, cols, 4)``, or a ValueError."""
+        array = np.asarray(walls)
+        shape = (self.rows, self.cols, N_ACTIONS)
+        if array.shape != shape:
+            raise ValueError(f"walls must have shape {shape} (a wall on each side of each "
+                             f"cell), got {array.shape}")
+        if array.dtype != bool and not np.isin(array, (0, 1)).all():
+            raise ValueError("walls must hold True/False (or 1/0) values only")
+        return array.astype(bool)
+
     def _update_moves(self) -> None:
         """Recompute ``valid`` (S × 4), ``successor`` (S × 4) and ``dead_end`` (S,) from
         borders and walls.
 
-        Call after changing ``walls``.
+        Every change of ``walls`` inside the library goes through here (the walls'
+        setters call it), so the derived moves always match the walls.
         """
         rows, cols = np.divmod(np.arange(self.n_states), self.cols)
         to_row = rows[:, None] + ACTION_DELTAS[:, 0]

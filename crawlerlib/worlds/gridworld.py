@@ -12,7 +12,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from crawlerlib._validate import check_number
+from crawlerlib._validate import check_int, check_number, checked_property
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 from crawlerlib.worlds.grid_env import GridEnv
 from crawlerlib.worlds.labels import parse_cell
@@ -89,8 +89,49 @@ class GridWorld(GridEnv):
         self.terminal = np.zeros((self.rows, self.cols), dtype=bool)
         for cell in terminals:
             self.terminal[parse_cell(cell, self.rows, self.cols)] = True
-        self.slip = check_number("slip", slip, 0.0, 1.0)
+        self.slip = slip
         self.reward_noise = reward_noise
+
+    @classmethod
+    def from_arrays(
+        cls,
+        rewards: np.ndarray,
+        walls: np.ndarray | None = None,
+        terminal: np.ndarray | None = None,
+        *,
+        start: object = (0, 0),
+        slip: float = 0.0,
+        max_steps: int | None = 100,
+        reward_noise: float = 0.0,
+        render_mode: str | None = None,
+    ) -> GridWorld:
+        """The world of the arrays a loader or an editor has built, checked once.
+
+        Args:
+            rewards: array ``(rows, cols, 4)``; its shape gives the grid's size.
+            walls: bool array ``(rows, cols, 4)``, default none.
+            terminal: bool array ``(rows, cols)``: the terminal cells, default none.
+            start, slip, max_steps, reward_noise, render_mode: as for :class:`GridWorld`.
+
+        Raises:
+            ValueError: naming the array or setting that is wrong, as the constructor does.
+        """
+        shape = np.shape(rewards)
+        if len(shape) != 3 or shape[2] != N_ACTIONS:
+            raise ValueError(f"rewards must be an array of shape (rows, cols, {N_ACTIONS}), "
+                             f"got shape {shape}")
+        rows, cols = shape[:2]
+        terminals: list[tuple[int, int]] = []
+        if terminal is not None:
+            flags = np.asarray(terminal)
+            if flags.shape != (rows, cols) or (flags.dtype != bool and not np.isin(flags, (0, 1)).all()):
+                raise ValueError(f"terminal must be a True/False array of shape {(rows, cols)}, "
+                                 f"got {flags.dtype} of shape {flags.shape}")
+            terminals = [(int(r), int(c)) for r, c in np.argwhere(flags)]
+        return cls(rows, cols, rewards, walls=walls, terminals=terminals, start=start, slip=slip,
+                   max_steps=max_steps, reward_noise=reward_noise, render_mode=render_mode)
+
+    slip = checked_property("slip", 0.0, 1.0)
 
     @property
     def reward_noise(self) -> float:
@@ -116,11 +157,19 @@ class GridWorld(GridEnv):
         """Put (or remove) a wall on one side of a cell, and by default on the neighbour's side."""
         row, col = parse_cell(cell, self.rows, self.cols)
         a = _action(action)
-        self.walls[row, col, a] = wall
-        if both_sides:
-            neighbour = self._neighbour(row, col, a)
-            if neighbour is not None:
-                self.walls[neighbour + (_OPPOSITE[a],)] = wall
+        self.walls[row, col, a] = bool(wall)
+        neighbour = self.neighbour((row, col), a)
+        if both_sides and neighbour is not None:
+            self.walls[neighbour + (_OPPOSITE[a],)] = bool(wall)
+        self._update_moves()
+
+    def set_walls(self, walls: np.ndarray) -> None:
+        """Replace every wall at once with the bool array ``walls`` ``(rows, cols, 4)``.
+
+        Each side is taken as given (a wall on one side of a pair of cells only
+        blocks moves out of that cell), as in a file.
+        """
+        self.walls[...] = self._checked_walls(walls)
         self._update_moves()
 
     def set_terminal(self, cell: object, terminal: bool = True) -> None:
@@ -129,19 +178,33 @@ class GridWorld(GridEnv):
 
     def set_start(self, cell: object) -> None:
         """Choose the start cell."""
-        self.start = parse_cell(cell, self.rows, self.cols)
+        self.start = cell
 
     def _neighbour(self, row: int, col: int, action: int) -> tuple[int, int] | None:
-        dr, dc = ((-1, 0), (1, 0), (0, -1), (0, 1))[action]
-        r, c = row + dr, col + dc
-        return (r, c) if 0 <= r < self.rows and 0 <= c < self.cols else None
+        """Old private name of :meth:`neighbour`, kept until the reward editor calls that."""
+        return self.neighbour((row, col), action)
+
+    def resized(self, rows: int, cols: int) -> GridWorld:
+        """A new ``rows × cols`` world keeping what fits of the rewards, walls and terminal
+        cells; the start moves inside if it no longer fits; the settings stay."""
+        rows = check_int("rows", rows, 1, 1000)
+        cols = check_int("cols", cols, 1, 1000)
+        r, c = min(rows, self.rows), min(cols, self.cols)
+        rewards = np.zeros((rows, cols, N_ACTIONS))
+        walls = np.zeros((rows, cols, N_ACTIONS), dtype=bool)
+        terminal = np.zeros((rows, cols), dtype=bool)
+        rewards[:r, :c], walls[:r, :c], terminal[:r, :c] = \
+            self.rewards[:r, :c], self.walls[:r, :c], self.terminal[:r, :c]
+        start = (min(self.start[0], rows - 1), min(self.start[1], cols - 1))
+        return self.from_arrays(rewards, walls, terminal, start=start, slip=self.slip,
+                                max_steps=self.max_steps, reward_noise=self.reward_noise,
+                                render_mode=self.render_mode)
 
     def copy(self) -> GridWorld:
         """An independent copy (same rewards, walls, flags and settings)."""
-        return GridWorld(self.rows, self.cols, self.rewards.copy(), walls=self.walls.copy(),
-                         terminals=[tuple(c) for c in np.argwhere(self.terminal)],
-                         start=self.start, slip=self.slip, max_steps=self.max_steps,
-                         reward_noise=self.reward_noise, render_mode=self.render_mode)
+        return self.from_arrays(self.rewards.copy(), self.walls.copy(), self.terminal.copy(),
+                                start=self.start, slip=self.slip, max_steps=self.max_steps,
+                                reward_noise=self.reward_noise, render_mode=self.render_mode)
 
     # --- the model, for planning ----------------------------------------------------------
 
