@@ -1,20 +1,26 @@
 """A grid world with a reward for every (cell, action): the editor's model of a robot.
 
 This is the world students model in the reward editor (lesson 01) and plan on
-with value iteration (lesson 02). Loading, saving and the Teachingbox
-``.gridworld`` format live in :mod:`crawlerlib.worlds.gridworld_files`.
+with value iteration (lesson 02). The file formats (JSON and the Teachingbox
+``.gridworld`` XML) live in :mod:`crawlerlib.worlds.gridworld_format`, which
+knows arrays, not this class; ``cl.load_gridworld``/``cl.save_gridworld`` in
+:mod:`crawlerlib.worlds.gridworld_files`. This module imports neither of the two
+the other way round: a world is built from a file's arrays by :meth:`GridWorld.from_parts`.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable
+from pathlib import Path
 
 import numpy as np
 
 from crawlerlib._validate import check_int, check_number, checked_property
 from crawlerlib.worlds.actions import N_ACTIONS, Action, check_action
 from crawlerlib.worlds.grid_env import GridEnv
+from crawlerlib.worlds.gridworld_format import GridWorldParts, read_world, write_world
 from crawlerlib.worlds.labels import parse_cell
 from crawlerlib.worlds.model import TabularModel
 
@@ -131,6 +137,14 @@ class GridWorld(GridEnv):
         return cls(rows, cols, rewards, walls=walls, terminals=terminals, start=start, slip=slip,
                    max_steps=max_steps, reward_noise=reward_noise, render_mode=render_mode)
 
+    @classmethod
+    def from_parts(cls, parts: GridWorldParts) -> GridWorld:
+        """The world of a file's :class:`~crawlerlib.worlds.gridworld_format.GridWorldParts`
+        (see :meth:`from_arrays`)."""
+        return cls.from_arrays(parts.rewards, parts.walls, parts.terminal, start=parts.start,
+                               slip=parts.slip, max_steps=parts.max_steps,
+                               reward_noise=parts.reward_noise)
+
     slip = checked_property("slip", 0.0, 1.0)
 
     @property
@@ -229,18 +243,16 @@ class GridWorld(GridEnv):
         return TabularModel(next_states=next_states, probs=probs, rewards=expected,
                             valid=self.valid.copy(), terminal=terminal)
 
-    def save(self, path) -> None:
-        """Save as JSON, or as Teachingbox XML when ``path`` ends in ``.gridworld``."""
-        from crawlerlib.worlds.gridworld_files import save_gridworld
-
-        save_gridworld(self, path)
+    def save(self, path: str | os.PathLike) -> Path:
+        """Save as JSON, or as Teachingbox XML when ``path`` ends in ``.gridworld``
+        (the same as ``cl.save_gridworld(world, path)``)."""
+        return write_world(self, path, GridWorld.from_parts)
 
     @classmethod
-    def load(cls, path) -> GridWorld:
-        """Load a world saved by :meth:`save` or by the Teachingbox editor."""
-        from crawlerlib.worlds.gridworld_files import load_gridworld
-
-        return load_gridworld(path)
+    def load(cls, path: str | os.PathLike) -> GridWorld:
+        """Load a world saved by :meth:`save` or by the Teachingbox editor
+        (the same as ``cl.load_gridworld(path)``)."""
+        return read_world(path, cls.from_parts)
 
     def to_gridworld(self) -> GridWorld:
         """A grid world is its own model (here for symmetry with CrawlerSim)."""

@@ -11,7 +11,7 @@ from importlib import resources
 
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.worlds.gridworld import GridWorld
-from crawlerlib.worlds.gridworld_files import from_json
+from crawlerlib.worlds.gridworld_format import parts_from_json
 
 
 def recorded_robot(slip: float = 0.0, max_steps: int | None = None, noise: float = 0.0,
@@ -27,14 +27,14 @@ def recorded_robot(slip: float = 0.0, max_steps: int | None = None, noise: float
         seed: seed the world's random generator (slips and noise) now, as
             ``reset(seed=seed)`` does; ``None`` leaves it unseeded.
     """
+    noise = _named("noise", noise)  # checked first, under the name the caller used
+    seed = None if seed is None else check_int("seed", seed, 0)
     text = resources.files("crawlerlib.data").joinpath("recorded_robot.json").read_text("utf-8")
-    world = from_json(text)
-    world.slip = check_number("slip", slip, 0.0, 1.0)
-    world.max_steps = None if max_steps is None else check_int("max_steps", max_steps, 1)
-    world.reward_noise = _named("noise", noise)
-    world.start = (0, 0)
+    table = parts_from_json(text)
+    world = GridWorld.from_arrays(table.rewards, table.walls, table.terminal, start=(0, 0),
+                                  slip=slip, max_steps=max_steps, reward_noise=noise)
     if seed is not None:
-        world.reset(seed=check_int("seed", seed, 0))
+        world.reset(seed=seed)
     return world
 
 
