@@ -20,6 +20,7 @@ from dataclasses import asdict, fields
 from pathlib import Path
 
 from crawlerlib._files import atomic_write_text, header_problem
+from crawlerlib._reading import MAX_TEXT_BYTES, FileProblem, parse_json, read_limited
 from crawlerlib.worlds.crawler_physics import CrawlerGeometry, Surface
 
 FORMAT, VERSION = "crawlerlib.crawler_sim", 1
@@ -48,16 +49,17 @@ def save_sim(sim, path: str | os.PathLike) -> Path:
 
 
 def load_sim(path: str | os.PathLike, **overrides):
-    """Read a simulator written by :func:`save_sim`; ``overrides`` replace saved arguments."""
+    """Read a simulator written by :func:`save_sim`; ``overrides`` replace saved arguments.
+
+    Only a regular file of at most ``MAX_TEXT_BYTES`` is read (a link to a device or a FIFO
+    is refused before any byte is read), and its JSON is parsed strictly.
+    """
     try:
-        text = Path(path).read_text("utf-8")
+        data = parse_json(read_limited(path, MAX_TEXT_BYTES).decode("utf-8"))
+    except FileProblem as problem:
+        raise CrawlerSimFileError(f"{str(path)!r} is not a simulator file: {problem}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise CrawlerSimFileError(f"cannot read simulator file {str(path)!r}: {error}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise CrawlerSimFileError(f"{str(path)!r} is not a simulator file: broken JSON "
-                                  f"({error})") from None
     try:
         return sim_from_dict(data, **overrides)
     except CrawlerSimFileError as error:

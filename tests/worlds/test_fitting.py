@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -208,7 +209,8 @@ def test_an_unlimited_reach_survives_a_round_trip_as_plain_json(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("{not json", "broken JSON"),
+    ("{not json", "not valid JSON"),
+    ('{"format": "crawlerlib.crawler_sim", "format": "x"}', "appears twice"),
     ('{"format": "crawlerlib.gridworld", "version": 1}', "not a crawlerlib simulator file"),
     ('{"format": "crawlerlib.crawler_sim", "version": 9}', "version 9"),
     ("[1, 2]", "not a crawlerlib simulator file"),
@@ -234,6 +236,18 @@ def test_damaged_fields_are_refused_with_what_is_wrong(tmp_path, change, message
     path.write_text(json.dumps(data))
     with pytest.raises(CrawlerSimFileError, match=message):
         CrawlerSim.load(path)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes are POSIX")
+def test_a_device_or_a_pipe_is_refused_before_reading(tmp_path):
+    # A link to /dev/zero read until memory ran out, and a FIFO blocked for ever.
+    link = tmp_path / "zero.json"
+    link.symlink_to("/dev/zero")
+    pipe = tmp_path / "pipe.json"
+    os.mkfifo(pipe)
+    for path in (link, pipe):
+        with pytest.raises(CrawlerSimFileError, match="not a simulator file: .*regular file"):
+            CrawlerSim.load(path)
 
 
 def test_a_missing_file_is_a_clear_error(tmp_path):
