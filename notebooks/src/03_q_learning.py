@@ -23,8 +23,8 @@
 # %%
 import crawlerlib as cl
 
-world = cl.recorded_robot()   # the paper's robot: the table recorded from the hardware
-best = cl.best_gait(world)
+world = cl.recorded_robot(noise=1.5, seed=0)   # the paper's robot: its recorded table, read
+best = cl.best_gait(world)                      # with a real encoder's noise (σ 1.5 ticks)
 print("the gait to find:", best)
 
 # %% [markdown]
@@ -126,8 +126,8 @@ loop_ok = cl.lessons.check_learning_loop(learn, walk)
 # every possible move is negative (there the max over all four entries of `Q[s_next]`
 # picks an impossible move's 0), one where an impossible move holds the largest value, and
 # a walk that must leave `Q` alone. Now your loop on the paper's robot — the recorded
-# table with the sensor noise of a real encoder (σ = 1.5 ticks) — for the lab's 300 moves,
-# then 100 greedy moves with learning off:
+# table with the sensor noise of a real encoder (σ = 1.5 ticks), like `world` above, in a
+# copy of its own — for the lab's 300 moves, then 100 greedy moves with learning off:
 
 # %%
 if not loop_ok:   # yours is not right yet: the library's version runs instead
@@ -145,7 +145,7 @@ print(f"reward per step while learning: {np.mean(online):.2f}; greedy afterwards
 # The library has the same loop in parts you can swap: a Q-table, a policy (here
 # ε-greedy), an agent that acts, and a learner (`cl.QLearning`, your update) watching
 # every step; `cl.Experiment` runs them. The paper's robot learned in one episode of 300 steps; on the
-# recorded table we give it 2000 (a little over three minutes of the real robot's servos).
+# noisy recorded robot we give it 2000 (a little over three minutes of the real robot's servos).
 
 # %% tags=["nbval-ignore-output"]
 Q = cl.QTable(world)
@@ -164,9 +164,9 @@ print(f"reward per step over the last 200 steps: {history.rewards[-200:].mean():
 
 # %% [markdown]
 # The **reward curve** (the paper plots it for the real robot): every grey point is one
-# move, the blue line the average of the last 50. It starts at or below zero — the robot
-# knows nothing yet, and trying moves on the ground often pushes it back — and climbs
-# towards the best gait's 5.75 ticks per step.
+# move (scattered by the encoder's noise), the blue line the average of the last 50. It
+# starts near zero — the robot knows nothing yet, and trying moves on the ground often
+# pushes it back — and climbs towards the best gait's reward per step (the dashed line).
 
 # %%
 ax = cl.plots.reward_per_step(history.rewards, window=50, best=best.reward_per_step)

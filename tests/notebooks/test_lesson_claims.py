@@ -24,6 +24,12 @@ def robot():
     return cl.recorded_robot()
 
 
+@pytest.fixture(scope="module")
+def noisy_robot():
+    """The lessons' robot (issue 10): the recorded table read with σ 1.5 ticks of encoder noise."""
+    return cl.recorded_robot(noise=1.5, seed=0)
+
+
 def share_best(result):
     return float(result.holds_best().mean())
 
@@ -74,16 +80,16 @@ def test_02_near_sighted_planning_walks_backwards_far_sighted_finds_the_best_gai
 # --- lesson 03 ---------------------------------------------------------------------------
 
 
-def test_03_most_runs_walk_forward_and_many_find_the_best_gait(robot):
-    runs = cl.batch_run(robot, "q_learning", seeds=SEEDS, steps=2000, alpha=0.5, gamma=0.9,
+def test_03_most_runs_walk_forward_and_many_find_the_best_gait(noisy_robot):
+    runs = cl.batch_run(noisy_robot, "q_learning", seeds=SEEDS, steps=2000, alpha=0.5, gamma=0.9,
                         epsilon=0.2)
     gaits = np.array([g.reward_per_step for g in runs.greedy_gaits()])
     assert np.mean(gaits > 0) >= 0.9
     assert 0.25 <= share_best(runs) <= 0.75  # "not all find the best gait in 2000 steps"
 
 
-def test_03_with_gamma_05_no_run_finds_the_best_gait_and_they_walk_backwards(robot):
-    runs = cl.batch_run(robot, "q_learning", seeds=SEEDS[:100], steps=2000, alpha=0.5, gamma=0.5,
+def test_03_with_gamma_05_no_run_finds_the_best_gait_and_they_walk_backwards(noisy_robot):
+    runs = cl.batch_run(noisy_robot, "q_learning", seeds=SEEDS[:100], steps=2000, alpha=0.5, gamma=0.5,
                         epsilon=0.2)
     assert share_best(runs) == 0
     assert np.mean([g.reward_per_step < 0 for g in runs.greedy_gaits()]) >= 0.95
