@@ -18,19 +18,8 @@ if TYPE_CHECKING:
 # --- the robot -------------------------------------------------------------------------------
 
 def body_outline(pose: Pose) -> list[tuple[float, float]]:
-    """The body's corners in world coordinates: a box from behind the rear axle to the shoulder.
-
-    It belongs to the pose (a ``Pose.outline()`` in the physics would be its home); it
-    is here until the physics module has it, and both drawings (SVG here, matplotlib in
-    :func:`crawlerlib.plots.pose_strip`) take it from here.
-    """
-    (rx, ry), (sx, sy) = pose.rear_wheel, pose.shoulder
-    pitch = math.radians(pose.body_pitch)
-    cos, sin = math.cos(pitch), math.sin(pitch)
-    # The shoulder in the body frame (un-rotate it), then the box's corners in the body frame.
-    bx, by = (sx - rx) * cos + (sy - ry) * sin, -(sx - rx) * sin + (sy - ry) * cos
-    corners = ((-2.5, -0.6), (bx, -0.6), (bx, by + 1.2), (-2.5, by + 1.2))
-    return [(rx + x * cos - y * sin, ry + x * sin + y * cos) for x, y in corners]
+    """The body's corners in world coordinates (the pose's own :meth:`Pose.outline`)."""
+    return pose.outline()
 
 
 def robot(poses, *, width: float = 380, height: float = 170, duration: float = 0.25,

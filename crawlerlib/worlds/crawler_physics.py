@@ -330,6 +330,20 @@ class Pose:
     tip: Point
     contact: bool
 
+    def outline(self) -> list[Point]:
+        """The body's corners in world coordinates: a box from behind the rear axle to the shoulder.
+
+        Both drawings of the robot (the SVG in :mod:`crawlerlib.draw`, matplotlib in
+        :func:`crawlerlib.plots.pose_strip`) draw the body from this.
+        """
+        (rx, ry), (sx, sy) = self.rear_wheel, self.shoulder
+        pitch = math.radians(self.body_pitch)
+        cos, sin = math.cos(pitch), math.sin(pitch)
+        # The shoulder in the body frame (un-rotate it), then the box's corners in the body frame.
+        bx, by = (sx - rx) * cos + (sy - ry) * sin, -(sx - rx) * sin + (sy - ry) * cos
+        corners = ((-2.5, -0.6), (bx, -0.6), (bx, by + 1.2), (-2.5, by + 1.2))
+        return [(rx + x * cos - y * sin, ry + x * sin + y * cos) for x, y in corners]
+
 
 def poses_along(geometry: CrawlerGeometry, path: np.ndarray, body_x: float = 0.0,
                 surface: Surface = TAR) -> list[Pose]:
