@@ -2,7 +2,7 @@
 
 A :class:`Picture` shows as SVG in a notebook and as one stable line of text
 elsewhere, so nbval compares the text and skips the drawing. The drawing
-itself is :func:`crawlerlib.ui.svg.robot` (plain strings, no widgets).
+itself is :func:`crawlerlib.draw.robot` (plain strings, no widgets).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ class Picture:
 
 def robot_picture(env, note: str = "") -> Picture:
     """The simulated crawler as it is now (its last move animated in a browser)."""
-    from crawlerlib.ui import svg
+    from crawlerlib import draw as svg
 
     drawing = svg.robot(env.last_poses, note=note)
     return Picture(drawing, f"<the robot in {env.label(env.state)}, {env.body_x:.1f} cm from the start>")
@@ -40,7 +40,7 @@ def filmstrip(env, actions, *, columns: int = 4, width: float = 240) -> Picture:
     The environment really moves (its state and ``body_x`` change). Each frame
     is labelled with the move, the cell reached and the reward.
     """
-    from crawlerlib.ui import svg
+    from crawlerlib import draw as svg
 
     height = width * 170 / 380
     frames = [(svg.robot(env.last_poses, width=width, height=height,
@@ -84,7 +84,7 @@ def _size(drawing: str) -> tuple[float, float]:
 def line_picture(values, *, label: str = "", title: str = "", width: float = 520,
                  height: float = 160, log: bool = False) -> Picture:
     """A small line chart of one series (e.g. steps per episode) as a :class:`Picture`."""
-    from crawlerlib.ui import svg
+    from crawlerlib import draw as svg
 
     drawing = svg.line_chart([(list(values), "#1565c0", label)], width=width, height=height,
                              title=title, log=log)
@@ -114,6 +114,6 @@ def surface_plot(xs, ys, Z, *, labels=("x", "y", "z"), title: str = "", ax=None)
 def table_picture(world, gaits=None, text: str = "") -> Picture:
     """A world's reward table drawn as the Teachingbox editor draws it (the paper's Fig. 5),
     with ``gaits`` (``{name: Gait}``) on top."""
-    from crawlerlib.ui import svg
+    from crawlerlib import draw as svg
 
     return Picture(svg.reward_table(world, gaits=gaits or {}), text or "<a reward table>")

@@ -9,12 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from crawlerlib.draw import EDITOR_ORDER
 from crawlerlib.worlds.actions import ACTION_ARROWS, Action
 from crawlerlib.worlds.gridworld import as_gridworld
 from crawlerlib.worlds.labels import cell_label, column_letters
-
-#: The order of the four rewards in a cell, as in the Teachingbox editor and the paper's Fig. 5.
-EDITOR_ORDER = (Action.UP, Action.LEFT, Action.RIGHT, Action.DOWN)
 
 
 def _table(rows: int, cols: int, cell_text, width: int) -> str:

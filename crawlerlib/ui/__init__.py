@@ -26,7 +26,7 @@ _APPS = {
 }
 
 #: Modules that ``crawlerlib.ui.<name>`` finds without an import of their own (none needs ipywidgets).
-_MODULES = ("session", "svg")
+_MODULES = ("session",)
 
 __all__ = list(_APPS)
 

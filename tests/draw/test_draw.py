@@ -12,13 +12,6 @@ from crawlerlib.continuous import pole, render
 from crawlerlib.worlds.crawler import CrawlerSim
 
 
-def test_the_old_module_re_exports_the_same_functions():
-    from crawlerlib.ui import svg
-
-    for name in draw.__all__:
-        assert getattr(svg, name) is getattr(draw, name), name
-
-
 def test_drawing_needs_no_widgets():
     script = ("import sys\n"
               "class Block:\n"
@@ -66,8 +59,8 @@ def test_the_plots_running_mean_is_the_drawings_running_average():
     assert np.allclose(draw.running_average(values, 2), [1.0, 2.0, 0.5, 1.0, 2.25])
 
 
-def test_ui_svg_and_ui_session_are_found_as_attributes():
+def test_draw_and_ui_session_are_found_as_attributes():
     import crawlerlib as cl
 
-    assert cl.ui.svg.reward_table is draw.reward_table
+    assert cl.draw.reward_table is draw.reward_table
     assert cl.ui.session.LearningSession.__name__ == "LearningSession"
