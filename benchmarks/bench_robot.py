@@ -12,8 +12,8 @@ what the driver spends working, not waiting for the reply.
 
 It also measures the virtual robot's default servo move time (0.1 s per
 action, so 300 actions take the paper's 30 s) as wall time per step, and
-leaves a row for the reference firmware's round trip in simavr (measured by
-``firmware/``'s own harness).
+measures the reference firmware's round trip in simavr (``firmware/sim/roundtrip.py``,
+when the Debian packages of docs/hardware.md are installed).
 
     python benchmarks/bench_robot.py
 """
@@ -28,7 +28,7 @@ import time
 STEPS = 2000
 MOVE_STEPS = 30
 GAIT = (3, 1, 2, 0)  # RIGHT, DOWN, LEFT, UP: the recorded robot's best gait from A3
-#: The row the firmware's simavr harness fills in (firmware/); a placeholder here.
+#: The reference firmware's round trip in simavr (firmware/sim/roundtrip.py).
 FIRMWARE_ROW = "firmware: round trip per walk in simavr (wall clock)"
 
 
@@ -125,9 +125,28 @@ def measure(steps: int = STEPS) -> list[dict]:
     finally:
         process.terminate()
         process.wait(timeout=10)
-    rows.append({"name": FIRMWARE_ROW, "notes": "measured by the firmware's simavr harness "
-                                                "(firmware/); see its report"})
+    rows.append(_firmware_row())
     return rows
+
+
+def _firmware_row(walks: int = 12) -> dict:
+    """The reference firmware's round trip per walk in simavr, through the real driver (v1),
+    with the default timing of a real robot (firmware/sim/roundtrip.py measures more)."""
+    import tempfile
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "firmware" / "sim"))
+    import roundtrip  # noqa: E402  (it puts the harness's Python side on the path)
+
+    missing = roundtrip.missing_requirements()
+    if missing:
+        return {"name": FIRMWARE_ROW, "notes": "needs the Debian packages " + ", ".join(missing)}
+    with tempfile.TemporaryDirectory() as scratch:
+        elf, harness, _ = roundtrip.build(Path(scratch) / "build")
+        wall, simulated = roundtrip.measure(elf, harness, Path(scratch) / "run", 1, walks)
+    return {"name": FIRMWARE_ROW, "value": f"{wall * 1e3:.1f} ms",
+            "notes": f"firmware time {simulated * 1e3:.1f} ms per walk (servo frames and "
+                     f"settling); default timing, protocol v1, median of {walks} walks"}
 
 
 if __name__ == "__main__":
