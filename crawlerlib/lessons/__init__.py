@@ -71,3 +71,4 @@ from crawlerlib.lessons.race import (
     tune,
 )
 from crawlerlib.lessons.text import cycle_reward, move_between, policy_grid, reward_table, value_grid
+from crawlerlib.lessons.trainer import DEMONSTRATION, demonstrated

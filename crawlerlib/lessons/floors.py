@@ -69,20 +69,31 @@ class FloorRuns:
         return [greedy_cycle(self.Q[i], world, start=int(self.states[i])) for i in range(len(self.Q))]
 
 
+def floor_noise(floor) -> float:
+    """The reward noise σ a floor reads with: a GridWorld's ``reward_noise``, a CrawlerSim's ``noise``."""
+    for name in ("reward_noise", "noise"):
+        value = getattr(floor, name, None)
+        if value is not None:
+            return float(value)
+    return 0.0
+
+
 def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
-                    gamma: float = 0.9, epsilon=0.1, noise: float = 0.0,
+                    gamma: float = 0.9, epsilon=0.1, noise: float | None = None,
                     seeds: int = 20, Q0=None, start=None, initial: float = 0.0,
                     sigma=None, temperature=None) -> FloorRuns:
     """Q-learning runs that walk on each of ``floors`` in turn, ``steps_per_floor`` steps each.
 
     Args:
         floors: worlds with the same cells (CrawlerSim(surface=...), GridWorlds); their
-            noise-free tables are used, plus Gaussian sensor noise of σ = ``noise`` ticks.
+            noise-free tables are used, plus Gaussian sensor noise (see ``noise``).
         steps_per_floor: steps on each floor before the next one.
         alpha, epsilon: a number, or a list of numbers to try every combination
             (``seeds`` runs each).
         gamma: the discount.
-        noise: the reward noise σ in ticks.
+        noise: the reward noise σ in ticks on every floor; ``None`` (the default) reads
+            each floor as noisily as it is itself (a GridWorld's ``reward_noise``, a
+            CrawlerSim's ``noise``), so ``cl.recorded_robot(noise=1.5)`` is read with σ 1.5.
         seeds: the number of runs per setting.
         Q0: the table every run starts from (e.g. values planned for the first floor),
             default ``initial`` everywhere.
@@ -105,7 +116,8 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
     alphas = [check_number("alpha", a, 0.0, 1.0) for a in np.atleast_1d(alpha).tolist()]
     epsilons = [check_number("epsilon", e, 0.0, 1.0) for e in np.atleast_1d(epsilon).tolist()]
     gamma = check_number("gamma", gamma, 0.0, 1.0, high_open=True)
-    noise = check_number("noise", noise, 0.0)
+    noises = [floor_noise(f) for f in floors] if noise is None else \
+        [check_number("noise", noise, 0.0)] * len(worlds)
     per_setting = check_int("seeds", seeds, 1, 10_000)
     sigmas = [np.nan] if sigma is None else \
         [check_number("sigma", x, 0.0, low_open=True) for x in np.atleast_1d(sigma).tolist()]
@@ -137,6 +149,7 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
     index = np.arange(runs)
     for f, world in enumerate(worlds):
         table = world.expected_rewards
+        noise = noises[f]
         for t in range(steps_per_floor):
             mask = valid[state]
             values = np.where(mask, Q[index, state], -np.inf)

@@ -23,8 +23,8 @@
 # %%
 import crawlerlib as cl
 
-world = cl.recorded_robot()
-best = cl.best_gait(world)
+world = cl.recorded_robot(noise=1.5, seed=0)   # the paper's robot, read with a real encoder's
+best = cl.best_gait(world)                      # noise (σ 1.5 ticks), as in lesson 03
 print("the gait to find:", best)
 
 # %% [markdown]
@@ -85,9 +85,10 @@ print(cl.lessons.sweep_table(sweep, by="epsilon", show_gait=True))
 
 # %% [markdown]
 # No greedy run finds the best gait; the more the robot explores, the more often it does.
-# But look at the last column: what the robot *earns* while learning stops growing after
-# ε = 0.1 — it finds better gaits, and pays for them with more random moves. The learning curves show both sides: more exploration
-# learns more, but the curve of ε = 0.5 stays lower, because half its moves are random.
+# But look at the last column: what the robot *earns* while learning hardly grows beyond
+# ε = 0.1, and at ε = 0.5 it falls — it finds better gaits, and pays for them with more
+# random moves. The learning curves show both sides: more exploration learns more, but the
+# curve of ε = 0.5 stays lower, because half its moves are random.
 
 # %%
 ax = cl.plots.learning_curves(sweep, by="epsilon", window=50, spread="none",
@@ -233,10 +234,13 @@ print(cl.lessons.exploration_table(
 # explores again. σ, in ticks, says how big a change counts. `cl.VDBE` is a policy and an
 # observer at once (it must see the values change). Watch ε at the robot's state on the
 # recorded robot; at step 1500 its floor turns slippery (`cl.lessons.slippery_floor`:
-# every forward move earns half, every backward move costs half as much again):
+# every forward move earns half, every backward move costs half as much again).
+# This one run reads the robot **without** encoder noise, and says so: here every change
+# of ε(s) comes from learning and from the floor, not from the sensor; the measurement
+# after it shows what the noise does to VDBE.
 
 # %%
-robot = cl.recorded_robot()
+robot = cl.recorded_robot()   # noise-free on purpose (see above)
 slippery = cl.lessons.slippery_floor(robot)
 Q = cl.QTable(robot)
 vdbe = cl.VDBE(Q, sigma=1.0, seed=0)
@@ -262,10 +266,11 @@ for start in range(0, 3000, 500):
 # %% [markdown]
 # Does one ε per state make the setting less delicate? **Predict** first: which is less
 # sensitive to its knob over a factor of 100 — VDBE's σ or ε-greedy's ε? Then measure, on
-# the noisy recorded robot (σ = 1.5 ticks of noise), 2000 steps, α = 0.5, 100 seeds each:
+# the noisy recorded robot (`world`, σ = 1.5 ticks of noise), 2000 steps, α = 0.5, 100
+# seeds each:
 
 # %%
-noisy = cl.recorded_robot(noise=1.5)
+noisy = world
 vdbe_runs = cl.lessons.changing_floors([noisy], steps_per_floor=2000, alpha=0.5, epsilon=1.0,
                                        sigma=[0.1, 0.3, 1.0, 3.0, 10.0], seeds=100)
 by_sigma = {f"VDBE σ = {s:g}": cl.lessons.subset(vdbe_runs, vdbe_runs.sigma == s)
@@ -310,12 +315,19 @@ agent.policy = cl.EpsilonGreedy(Q, epsilon=0.0, seed=1)  # then greedy, alone
 history = experiment.run()
 print("after a 23-move demonstration, the greedy robot walks:", cl.greedy_cycle(Q, world))
 print(f"reward per step over its last 1000 steps: {history.rewards[-1000:].mean():.2f}")
+seeds = range(100, 130)   # the same, over 30 other seeds, with the demonstration and without
+shown = [cl.lessons.demonstrated(world, s).reward_per_step for s in seeds]
+alone = [cl.lessons.demonstrated(world, s, moves=[]).reward_per_step for s in seeds]
+found = sum(abs(g - best.reward_per_step) < 1e-9 for g in shown)
+print(f"over {len(seeds)} seeds the greedy robot ends with the best gait in {found} runs after the "
+      f"demonstration, in {sum(abs(g - best.reward_per_step) < 1e-9 for g in alone)} without it")
 
 # %% [markdown]
 # Twenty-three moves of guidance did what the greedy robot never did alone in 2000 (the
 # ε = 0 line of the sweep above): it saw the good stroke, its Q-values there became large,
-# and greedy choices lead back to it. (Over 30 seeds it happens every time —
-# `tests/notebooks/test_lesson_claims.py` checks.) Random exploration finds the gait too —
+# and greedy choices lead back to it. Over other seeds (printed above) it happens in most
+# runs, but not in every one: on the noisy robot a run can still settle in a worse gait.
+# Random exploration finds the gait too —
 # look at the ε = 0.5 line — but pays for it with a random move every other step, for the
 # whole run; the demonstration costs 23 moves, once.
 # In the dashboard: choose the *Human trainer* tab, press the arrows (or the arrow keys

@@ -119,19 +119,20 @@ def test_03_a_saved_q_table_walks_the_same_gait(robot, tmp_path):
 # --- lesson 04 ---------------------------------------------------------------------------
 
 
-def test_04_more_exploration_finds_the_best_gait_more_often(robot):
-    runs = cl.batch_run(robot, "q_learning", seeds=SEEDS, steps=2000, alpha=0.5, gamma=0.9,
+def test_04_more_exploration_finds_the_best_gait_more_often(noisy_robot):
+    runs = cl.batch_run(noisy_robot, "q_learning", seeds=SEEDS, steps=2000, alpha=0.5, gamma=0.9,
                         epsilon=[0.0, 0.1, 0.3, 0.5])
     share = {e: share_best(runs.select(epsilon=e)) for e in (0.0, 0.1, 0.3, 0.5)}
     assert share[0.0] <= 0.02
     assert share[0.0] < share[0.1] < share[0.3] < share[0.5]
-    assert share[0.5] >= 0.85
-    # "what the robot earns while learning stops growing after ε = 0.1"
-    late = {e: runs.select(epsilon=e).rewards[:, -100:].mean() for e in (0.1, 0.5)}
-    assert abs(late[0.5] - late[0.1]) < 1.0
+    assert share[0.5] >= 0.7
+    # "what the robot earns while learning hardly grows beyond ε = 0.1, and at ε = 0.5 it falls"
+    late = {e: runs.select(epsilon=e).rewards[:, -100:].mean() for e in (0.1, 0.3, 0.5)}
+    assert late[0.3] < late[0.1] + 0.6 and late[0.5] < late[0.1]
 
 
-def test_04_decaying_epsilon_too_fast_brings_the_problem_back(robot):
+def test_04_decaying_epsilon_too_fast_brings_the_problem_back(noisy_robot):
+    robot = noisy_robot
     constant = cl.batch_run(robot, "q_learning", seeds=SEEDS[:100], steps=2000, alpha=0.5,
                             gamma=0.9, epsilon=0.5)
     slow, fast = (cl.batch_run(robot, "q_learning", seeds=SEEDS[:100], steps=2000, alpha=0.5,
@@ -140,30 +141,35 @@ def test_04_decaying_epsilon_too_fast_brings_the_problem_back(robot):
     assert share_best(fast) < 0.15 < share_best(slow) < share_best(constant)
 
 
-def test_04_softmax_temperature_is_in_units_of_q(robot):
+def test_04_softmax_temperature_is_in_units_of_q(noisy_robot):
     """Lesson 04 §5: with T = 1 Softmax is practically greedy (stuck like ε = 0), T = 50 explores."""
+    robot = noisy_robot
     runs = cl.lessons.changing_floors([robot], steps_per_floor=2000, alpha=0.5, temperature=[1.0, 50.0],
                                       seeds=150)
     best = cl.best_gait(robot).reward_per_step
-    share = {}
+    share, near = {}, {}
     for t in (1.0, 50.0):
         gaits = cl.lessons.subset(runs, runs.temperature == t).final_gaits()
         share[t] = np.mean([g.reward_per_step >= best - 1e-9 for g in gaits])
-    assert share[1.0] <= 0.1 and share[50.0] >= 0.8
+        near[t] = np.mean([g.reward_per_step >= 0.95 * best for g in gaits])   # within 5 %
+    assert share[1.0] <= 0.1 and share[50.0] >= 0.6 and near[50.0] >= 0.8
 
 
 def test_04_vdbe_small_sigma_keeps_exploring_large_sigma_stops_early():
     """Lesson 04 §6's explanation: on the noisy robot a small σ takes the noise for learning."""
     noisy = cl.recorded_robot(noise=1.5)
+    assert cl.lessons.floors.floor_noise(noisy) == 1.5   # changing_floors reads the robot's noise
     runs = cl.lessons.changing_floors([noisy], steps_per_floor=2000, alpha=0.5, epsilon=1.0,
                                       sigma=[0.1, 10.0], seeds=150)
     at_state = runs.epsilons[np.arange(len(runs.states)), runs.states]   # ε where each robot is
     small, large = (at_state[runs.sigma == s].mean() for s in (0.1, 10.0))
-    assert small > 0.3 and large < 0.05
+    assert small > 0.5 and large < 0.1
 
 
 def test_04_a_vdbe_robot_explores_less_as_values_settle_and_more_again_on_the_slippery_floor():
-    """Lesson 04 §6's demonstration (the recorded robot, slippery from step 1500), other seeds."""
+    """Lesson 04 §6's demonstration (the recorded robot, slippery from step 1500), other seeds.
+
+    Noise-free, as the lesson's cell is and says why."""
     for seed in (21, 22, 23, 24, 25):
         robot = cl.recorded_robot()
         slippery = cl.lessons.slippery_floor(robot)
@@ -201,11 +207,21 @@ def demonstrated(robot, seed, demo: bool):
     return cl.greedy_cycle(Q, robot).reward_per_step
 
 
-def test_04_a_short_demonstration_lets_the_greedy_robot_find_the_best_gait(robot):
+def test_04_a_short_demonstration_lets_the_greedy_robot_find_the_best_gait(noisy_robot):
+    """On the noisy robot: most runs, not every one ("a run can still settle in a worse gait")."""
+    robot = noisy_robot
     best = cl.best_gait(robot).reward_per_step
-    seeds = SEEDS[:30]
-    assert all(demonstrated(robot, s, True) == pytest.approx(best) for s in seeds)
-    assert not any(demonstrated(robot, s, False) == pytest.approx(best) for s in seeds)
+    seeds = SEEDS[:100]
+    shown = np.array([demonstrated(robot, s, True) for s in seeds])
+    alone = np.array([demonstrated(robot, s, False) for s in seeds])
+    assert 0.85 <= np.mean(np.isclose(shown, best)) < 1
+    assert not np.isclose(alone, best).any()
+    # the lesson's helper is this experiment
+    for s in seeds[:3]:
+        assert cl.lessons.demonstrated(robot, s).reward_per_step == \
+            pytest.approx(demonstrated(robot, s, True))
+        assert cl.lessons.demonstrated(robot, s, moves=[]).reward_per_step == \
+            pytest.approx(demonstrated(robot, s, False))
 
 
 # --- lesson 05 ---------------------------------------------------------------------------
