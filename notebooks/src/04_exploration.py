@@ -108,7 +108,9 @@ ax = cl.plots.parameter_sweep(sweep, "epsilon", metric="gait", best=best.reward_
 for rate in (0.001, 0.005):
     decayed = cl.batch_run(world, "q_learning", seeds=100, steps=2000, alpha=0.5, gamma=0.9,
                            epsilon=0.5, decay="exponential", decay_rate=rate)
-    print(f"decay_rate = {rate}: ε after 2000 steps = {0.5 * (1 - rate) ** 2000:.3f}")
+    below = next(t for t in range(1, 2001) if 0.5 * (1 - rate) ** t < 0.1)
+    print(f"decay_rate = {rate}: ε below 0.1 after {below} steps, {0.5 * (1 - rate) ** 2000:.3f} "
+          "after 2000")
     print(cl.lessons.sweep_table(decayed))
 
 # %% [markdown]
