@@ -135,7 +135,10 @@ class GridEnv(gym.Env):
         # A cell with no possible move is a dead end (see GridWorld): entering it ends an episode.
         self.dead_end = ~self.valid.any(axis=1)
         self._masks = self.valid.astype(np.int8)
-        self._masks.flags.writeable = False
+        # Derived from the walls, so read-only: a write into one of them would leave the others
+        # (and the walls) telling another story. Change the walls through set_wall/set_walls.
+        for derived in (self.valid, self.successor, self.dead_end, self._masks):
+            derived.flags.writeable = False
         # One row object per state, made once: step() copies a row instead of slicing anew.
         self._mask_rows = list(self._masks)
         self._labels = [cell_label(*divmod(s, self.cols)) for s in range(self.n_states)]
