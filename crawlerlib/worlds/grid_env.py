@@ -176,7 +176,8 @@ class GridEnv(gym.Env):
             next_state, reward, terminated, extra = s, 0.0, False, {}
         self.state = int(next_state)
         self.steps += 1
-        truncated = self.max_steps is not None and self.steps >= self.max_steps and not terminated
+        limit = self._max_steps  # the checked value, read without the property on every step
+        truncated = limit is not None and self.steps >= limit and not terminated
         info = self._info(invalid=not possible, extra=extra)
         return self.state, float(reward), bool(terminated), bool(truncated), info
 

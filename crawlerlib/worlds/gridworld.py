@@ -262,7 +262,8 @@ class GridWorld(GridEnv):
 
     def _move(self, state: int, action: int):
         done = action
-        if self.slip and self.np_random.random() < self.slip:
+        slip = self._slip  # the checked value, read without the property on every step
+        if slip and self.np_random.random() < slip:
             done = int(self.np_random.choice(np.flatnonzero(self.valid[state])))
         # item() with a flat index reads the (rows, cols, ...) arrays as they are now, edits
         # included, and returns a Python number: no reshape and no numpy scalar per step.
