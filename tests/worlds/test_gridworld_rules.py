@@ -144,3 +144,23 @@ def test_only_the_reward_editor_still_calls_the_private_move_helpers():
             if isinstance(node, ast.Attribute) and node.attr in ("_update_moves", "_neighbour"):
                 callers.add(path.relative_to(package).as_posix())
     assert callers <= {"ui/editor.py"}
+
+
+@pytest.mark.parametrize("name", ["w.json", "w.gridworld"])
+def test_the_class_methods_and_the_functions_write_and_read_the_same_files(tmp_path, name):
+    world = cl.GridWorld(2, 3, np.arange(24.0).reshape(2, 3, 4), terminals=["B1"], slip=0.3)
+    world.set_wall("A0", RIGHT)
+    first = world.save(tmp_path / ("a" + name))
+    second = cl.save_gridworld(world, tmp_path / ("b" + name))
+    assert first.read_bytes() == second.read_bytes()
+    for loaded in (cl.GridWorld.load(first), cl.load_gridworld(second)):
+        assert np.array_equal(loaded.rewards, world.rewards) and np.array_equal(loaded.valid, world.valid)
+        assert loaded.terminal[1, 1] and loaded.slip == 0.3
+
+
+def test_a_setting_the_world_refuses_is_a_file_error_naming_the_file(tmp_path):
+    path = cl.GridWorld(2, 2).save(tmp_path / "w.json")
+    path.write_text(path.read_text().replace('"slip": 0.0', '"slip": 5'))
+    for load in (cl.GridWorld.load, cl.load_gridworld):
+        with pytest.raises(cl.GridWorldFileError, match=r"w\.json: slip must be"):
+            load(path)
