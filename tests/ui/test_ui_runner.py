@@ -261,5 +261,7 @@ def test_any_interleaving_of_start_pause_and_stop_runs_one_loop(seed):
         caller.start()
     for caller in callers:
         caller.join()
-    assert errors == [] and watch.most == 1 and len(watch.threads) <= 1
+    # At most one loop: never two steps at once, never two stepping threads. (Whether any
+    # step ran at all depends on how the clicks fell; on a busy machine maybe none did.)
+    assert errors == [] and watch.most <= 1 and len(watch.threads) <= 1
     assert runner.stop() is True
