@@ -210,15 +210,16 @@ class GridWorld(GridEnv):
         rewards[:r, :c], walls[:r, :c], terminal[:r, :c] = \
             self.rewards[:r, :c], self.walls[:r, :c], self.terminal[:r, :c]
         start = (min(self.start[0], rows - 1), min(self.start[1], cols - 1))
-        return self.from_arrays(rewards, walls, terminal, start=start, slip=self.slip,
-                                max_steps=self.max_steps, reward_noise=self.reward_noise,
-                                render_mode=self.render_mode)
+        # A plain GridWorld, whatever subclass this is (a subclass may build itself otherwise).
+        return GridWorld.from_arrays(rewards, walls, terminal, start=start, slip=self.slip,
+                                     max_steps=self.max_steps, reward_noise=self.reward_noise,
+                                     render_mode=self.render_mode)
 
     def copy(self) -> GridWorld:
-        """An independent copy (same rewards, walls, flags and settings)."""
-        return self.from_arrays(self.rewards.copy(), self.walls.copy(), self.terminal.copy(),
-                                start=self.start, slip=self.slip, max_steps=self.max_steps,
-                                reward_noise=self.reward_noise, render_mode=self.render_mode)
+        """An independent copy (same rewards, walls, flags and settings), as a plain GridWorld."""
+        return GridWorld.from_arrays(self.rewards.copy(), self.walls.copy(), self.terminal.copy(),
+                                     start=self.start, slip=self.slip, max_steps=self.max_steps,
+                                     reward_noise=self.reward_noise, render_mode=self.render_mode)
 
     # --- the model, for planning ----------------------------------------------------------
 
