@@ -282,7 +282,7 @@ class RewardEditor:
                 field.disabled = not self.world.valid[state, action] and not walled
             for action, box in self.wall_boxes.items():
                 box.value = bool(self.world.walls[row, col, action])
-                box.disabled = self.world._neighbour(row, col, action) is None
+                box.disabled = self.world.neighbour((row, col), action) is None
             self.terminal_box.value = bool(self.world.terminal[row, col])
         finally:
             self._filling = False
@@ -318,14 +318,7 @@ class RewardEditor:
 
     def resize(self, rows: int, cols: int) -> GridWorld:
         """Make the grid ``rows × cols``, keeping what fits of the rewards, walls and flags."""
-        old = self.world
-        new = GridWorld(rows, cols, start=(min(old.start[0], rows - 1), min(old.start[1], cols - 1)),
-                        slip=old.slip, max_steps=old.max_steps)
-        r, c = min(rows, old.rows), min(cols, old.cols)
-        new.rewards[:r, :c] = old.rewards[:r, :c]
-        new.walls[:r, :c] = old.walls[:r, :c]
-        new.terminal[:r, :c] = old.terminal[:r, :c]
-        new._update_moves()
+        new = self.world.resized(rows, cols)
         self._replace_world(new, f"the grid is now {rows} × {cols}")
         return new
 

@@ -236,8 +236,7 @@ def _result(sim, rewards, weights, valid, seed, loss) -> FitResult:
     signs = float((np.sign(simulated) == np.sign(measured))[compared].mean())
     contact = (int((np.abs(simulated * valid).sum(-1) > 0).sum()),
                int((np.abs(measured * valid).sum(-1) > 0).sum()))
-    robot = GridWorld(rows, cols, measured * valid, max_steps=None)
-    robot.walls[...] = ~valid
+    robot = GridWorld(rows, cols, measured * valid, walls=~valid, max_steps=None)
     model = sim.to_gridworld()
     gaits = (best_gait(model), best_gait(robot))
     transfer = (_transfer(model, robot, gaits[1]), _transfer(robot, model, gaits[0]))

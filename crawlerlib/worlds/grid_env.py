@@ -47,9 +47,11 @@ class GridEnv(gym.Env):
         if self.rows * self.cols < 2:
             raise ValueError(f"a grid needs at least 2 cells, got {rows} × {cols}")
         self.n_states = self.rows * self.cols
-        self.walls = np.zeros((self.rows, self.cols, N_ACTIONS), dtype=bool)
+        self._walls = np.zeros((self.rows, self.cols, N_ACTIONS), dtype=bool)
         if walls is not None:
-            self.walls[...] = self._checked_walls(walls)
+            self._walls[...] = self._checked_walls(walls)
+        self.walls = self._walls.view()  # read-only: walls change through set_wall/set_walls
+        self.walls.flags.writeable = False
         self.start = start
         self.max_steps = max_steps
         if render_mode not in (None, "ansi"):
@@ -129,7 +131,7 @@ class GridEnv(gym.Env):
         to_row = rows[:, None] + ACTION_DELTAS[:, 0]
         to_col = cols[:, None] + ACTION_DELTAS[:, 1]
         inside = (to_row >= 0) & (to_row < self.rows) & (to_col >= 0) & (to_col < self.cols)
-        self.valid = inside & ~self.walls.reshape(self.n_states, N_ACTIONS)
+        self.valid = inside & ~self._walls.reshape(self.n_states, N_ACTIONS)
         target = np.where(self.valid, to_row * self.cols + to_col, np.arange(self.n_states)[:, None])
         self.successor = target.astype(np.int64)
         # A cell with no possible move is a dead end (see GridWorld): entering it ends an episode.

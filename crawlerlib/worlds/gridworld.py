@@ -171,10 +171,10 @@ class GridWorld(GridEnv):
         """Put (or remove) a wall on one side of a cell, and by default on the neighbour's side."""
         row, col = parse_cell(cell, self.rows, self.cols)
         a = _action(action)
-        self.walls[row, col, a] = bool(wall)
+        self._walls[row, col, a] = bool(wall)
         neighbour = self.neighbour((row, col), a)
         if both_sides and neighbour is not None:
-            self.walls[neighbour + (_OPPOSITE[a],)] = bool(wall)
+            self._walls[neighbour + (_OPPOSITE[a],)] = bool(wall)
         self._update_moves()
 
     def set_walls(self, walls: np.ndarray) -> None:
@@ -183,7 +183,7 @@ class GridWorld(GridEnv):
         Each side is taken as given (a wall on one side of a pair of cells only
         blocks moves out of that cell), as in a file.
         """
-        self.walls[...] = self._checked_walls(walls)
+        self._walls[...] = self._checked_walls(walls)
         self._update_moves()
 
     def set_terminal(self, cell: object, terminal: bool = True) -> None:
@@ -193,10 +193,6 @@ class GridWorld(GridEnv):
     def set_start(self, cell: object) -> None:
         """Choose the start cell."""
         self.start = cell
-
-    def _neighbour(self, row: int, col: int, action: int) -> tuple[int, int] | None:
-        """Old private name of :meth:`neighbour`, kept until the reward editor calls that."""
-        return self.neighbour((row, col), action)
 
     def resized(self, rows: int, cols: int) -> GridWorld:
         """A new ``rows × cols`` world keeping what fits of the rewards, walls and terminal

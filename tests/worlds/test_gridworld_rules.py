@@ -115,12 +115,7 @@ def test_start_takes_a_label_and_stays_a_row_and_column():
     assert world.max_steps is None
 
 
-def test_the_old_private_neighbour_still_answers_for_the_editor():
-    world = cl.GridWorld(2, 2)
-    assert world._neighbour(0, 0, RIGHT) == (0, 1) and world._neighbour(0, 0, UP) is None
-
-
-@pytest.mark.parametrize("name", ["valid", "successor", "dead_end"])
+@pytest.mark.parametrize("name", ["walls", "valid", "successor", "dead_end"])
 def test_the_moves_derived_from_the_walls_cannot_be_written_apart_from_them(name):
     world = cl.GridWorld(2, 2)
     with pytest.raises(ValueError, match="read-only"):
@@ -143,7 +138,7 @@ def test_only_the_reward_editor_still_calls_the_private_move_helpers():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Attribute) and node.attr in ("_update_moves", "_neighbour"):
                 callers.add(path.relative_to(package).as_posix())
-    assert callers <= {"ui/editor.py"}
+    assert not callers
 
 
 @pytest.mark.parametrize("name", ["w.json", "w.gridworld"])
