@@ -161,7 +161,7 @@ def test_lesson_01_reward_model_check_turns_green(open_notebook, note):
     ex = _open_student(open_notebook, "01_model_the_rewards.ipynb")
     assert "your code" in ex.source(ex.exercises[0]), "not the student version"
     _not_done_then_pass(ex, [0], note)
-    # The student's model is the kernel's: the editor below the exercise shows it.
+    # The page's run built the model in the kernel (not only a box in the page).
     assert ex.nb.kernel("print(bool(cl.lessons.check_reward_model(my_model)))").strip() == "True"
 
 
@@ -169,7 +169,7 @@ def test_lesson_03_learning_loop_check_turns_green(open_notebook, note):
     """Lesson 03: the Q-update and the learning loop (learn, walk) the student writes."""
     ex = _open_student(open_notebook, "03_q_learning.ipynb")
     assert "NotImplementedError" in ex.source(ex.exercises[1]), "not the student version"
-    _not_done_then_pass(ex, [0, 1], note)  # the loop's check uses the student's q_update too
+    _not_done_then_pass(ex, [0, 1], note)  # both exercises above the loop's check
 
 
 def test_lesson_04_starting_value_typed_turns_green(open_notebook, note):
