@@ -204,3 +204,10 @@ def test_lesson_04_starting_value_typed_turns_green(open_notebook, note):
     assert f"starting at {answer.split()[-1]}" in after, after
     note(f"{ex.lesson}: the typed starting value's check: {after.splitlines()[0]!r}")
     assert ex.nb.errors() == []
+
+
+def test_lesson_04_epsilon_greedy_check_turns_green(open_notebook, note):
+    """Lesson 04's first exercise: the ε-greedy choice the student writes."""
+    ex = _open_student(open_notebook, "04_exploration.ipynb")
+    assert "NotImplementedError" in ex.source(ex.exercises[0]), "not the student version"
+    _not_done_then_pass(ex, [0], note)
