@@ -214,6 +214,26 @@ class NpzReader:
             raise FileProblem(f"it holds an array {short_repr(extra[0])} that ours never hold"
                               f"{suggest(extra[0], expected)}; allowed: {', '.join(expected)}")
 
+    def header(self, members: Iterable[str], fmt: str, version: int, kind: str,
+               keys: Iterable[str], hint: str) -> dict:
+        """The checked JSON header of one of our files: exactly ``members``, our ``fmt`` and
+        ``version``, only known ``keys``. ``kind`` names the file ("Q-table") and ``hint``
+        says how to make one, for a file that is not ours."""
+        from crawlerlib._files import header_problem
+
+        try:
+            self.require(members)
+            header = parse_json(self.text("header"))
+        except DamagedArchive:
+            raise
+        except FileProblem as problem:
+            raise FileProblem(f"not a crawlerlib {kind} file: {problem} ({hint})") from None
+        problem = header_problem(header, fmt, version, kind) \
+            or unknown_key_problem(header, keys, "its header")
+        if problem:
+            raise FileProblem(problem)
+        return header
+
     def text(self, name: str, limit: int = MAX_HEADER_CHARS) -> str:
         """A 0-d string member (our JSON header), at most ``limit`` characters."""
         array = self.array(name, "U", (), itemsize=4 * limit)

@@ -31,14 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
-from crawlerlib._files import atomic_write_bytes, header_problem
+from crawlerlib._files import atomic_write_bytes
 from crawlerlib._reading import (
     DamagedArchive,
     FileProblem,
     NpzReader,
     ShapeMismatch,
-    parse_json,
-    unknown_key_problem,
 )
 from crawlerlib._validate import check_int, check_number, short_repr
 from crawlerlib.learning.agent import Transition
@@ -251,18 +249,8 @@ def _read_model(path: Path, Q) -> dict[str, np.ndarray]:
     """The arrays of a model file for ``Q``'s world, each checked before it is read."""
     n = Q.n_states
     with NpzReader(path) as archive:
-        try:
-            archive.require(_MEMBERS)
-            header = parse_json(archive.text("header"))
-        except DamagedArchive:
-            raise
-        except FileProblem as problem:
-            raise FileProblem(f"not a crawlerlib model file: {problem} "
-                              "(save one with learner.save_model(path))") from None
-        problem = header_problem(header, FORMAT, VERSION, "model") \
-            or unknown_key_problem(header, _HEADER_KEYS, "its header")
-        if problem:
-            raise FileProblem(problem)
+        header = archive.header(_MEMBERS, FORMAT, VERSION, "model", _HEADER_KEYS,
+                                "save one with learner.save_model(path)")
         if (header.get("rows"), header.get("cols")) != (Q.rows, Q.cols):
             raise FileProblem(f"it holds a model of a {short_repr(header.get('rows'))} × "
                               f"{short_repr(header.get('cols'))} world, but this Q-table is "

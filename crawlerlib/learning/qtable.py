@@ -19,14 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from crawlerlib._files import atomic_write_bytes, header_problem
+from crawlerlib._files import atomic_write_bytes
 from crawlerlib._reading import (
     DamagedArchive,
     FileProblem,
     NpzReader,
     ShapeMismatch,
-    parse_json,
-    unknown_key_problem,
 )
 from crawlerlib._validate import check_number, short_repr
 from crawlerlib.worlds.actions import N_ACTIONS
@@ -234,16 +232,8 @@ class QTable:
 def _read_table(path: Path) -> tuple[dict, np.ndarray, np.ndarray]:
     """Header and arrays of a Q-table file, each checked before the next is read."""
     with NpzReader(path) as archive:
-        try:
-            archive.require(_MEMBERS)
-            header = parse_json(archive.text("header"))
-        except FileProblem as problem:
-            raise FileProblem(f"not a crawlerlib Q-table file: {problem} "
-                              "(save one with Q.save(path))") from None
-        problem = header_problem(header, FORMAT, VERSION, "Q-table") \
-            or unknown_key_problem(header, _HEADER_KEYS, "its header")
-        if problem:
-            raise FileProblem(problem)
+        header = archive.header(_MEMBERS, FORMAT, VERSION, "Q-table", _HEADER_KEYS,
+                                "save one with Q.save(path)")
         rows, cols = header.get("rows"), header.get("cols")
         if not all(_is_size(n) for n in (rows, cols)):
             raise FileProblem(f"damaged: its grid of {short_repr(rows)} × {short_repr(cols)} is not one of "
