@@ -45,14 +45,15 @@ def open_robot(port: str, baudrate: int = 19200, **options):
     return CrawlerRobot(port, baudrate, **options)
 
 
-def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.0,
+def start_virtual_robot(world=None, *, move_time: float | None = None, noise: float | None = None,
                         seed: int | None = None, transport: str | None = None, **robot_options):
     """Start a virtual robot and connect a :class:`CrawlerRobot` to it.
 
     Args:
-        world: the virtual robot's body (default: a CrawlerSim with ``noise``).
-        move_time: seconds per move (the default is the hardware's, docs/hardware.md).
-        noise, seed: of the default body.
+        world: the virtual robot's body (default: the recorded robot with encoder noise,
+            as :class:`~crawlerlib.robot.virtual.VirtualRobot` serves it).
+        move_time: seconds per move (default: the virtual robot's, the hardware's servo time).
+        noise, seed: of the default body (default noise: the virtual robot's, σ in ticks).
         transport: ``"pty"`` (default on Linux and macOS) or ``"tcp"`` (default elsewhere).
         robot_options: for :class:`~crawlerlib.robot.environment.CrawlerRobot` (``timeout``, …).
 
@@ -61,11 +62,13 @@ def start_virtual_robot(world=None, *, move_time: float = 0.1, noise: float = 1.
     """
     import os
 
-    from crawlerlib.robot.virtual import VirtualRobot
+    from crawlerlib.robot.virtual import DEFAULT_MOVE_TIME, DEFAULT_NOISE, VirtualRobot
 
     if transport is None:
         transport = "pty" if os.name == "posix" else "tcp"
-    robot = VirtualRobot(world, transport=transport, move_time=move_time, noise=noise, seed=seed)
+    robot = VirtualRobot(world, transport=transport,
+                         move_time=DEFAULT_MOVE_TIME if move_time is None else move_time,
+                         noise=DEFAULT_NOISE if noise is None else noise, seed=seed)
     robot.start()
     try:
         env = open_robot(robot.url, 19200, **robot_options)

@@ -11,12 +11,11 @@ import time
 
 import numpy as np
 import pytest
+from ui_helpers import FAST_ROBOT
 
 import crawlerlib as cl
 from crawlerlib.ui.dashboard import ALGORITHMS, POLICIES, LearningDashboard
 from crawlerlib.worlds.crawler import CrawlerSim
-
-FAST_ROBOT = {"move_time": 0, "transport": "tcp", "timeout": 0.5, "startup_timeout": 1.0}
 
 
 def check(d: LearningDashboard) -> None:

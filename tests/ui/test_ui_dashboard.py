@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from ui_helpers import FAST_ROBOT, wait_for
 
 import crawlerlib as cl
 from crawlerlib.learning.model_based import ModelBasedLearner
@@ -16,32 +17,6 @@ from crawlerlib.worlds.crawler import CrawlerSim
 pytestmark = pytest.mark.timeout(60)
 NS = {"s": "http://www.w3.org/2000/svg"}
 A = cl.Action
-FAST_ROBOT = {"move_time": 0, "world": None, "transport": "tcp", "timeout": 0.5, "startup_timeout": 1.0}
-
-
-@pytest.fixture
-def dashboards():
-    made = []
-
-    def make(env=None, **options):
-        options.setdefault("speed", None)
-        options.setdefault("virtual_options", FAST_ROBOT)
-        options.setdefault("name", f"test-{len(made)}")
-        dashboard = LearningDashboard(env, **options)
-        made.append(dashboard)
-        return dashboard
-
-    yield make
-    for dashboard in made:
-        dashboard.close()
-
-
-def wait_for(condition, timeout=10.0):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            raise AssertionError("timed out")
-        time.sleep(0.01)
 
 
 def arm(svg_text: str) -> str:

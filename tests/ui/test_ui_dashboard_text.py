@@ -8,43 +8,18 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+from ui_helpers import FAST_ROBOT, wait_for
 
 import crawlerlib as cl
 import crawlerlib.ui.dashboard as dashboard_module
 from crawlerlib import draw as svg
 from crawlerlib.robot.virtual import VirtualRobot
-from crawlerlib.ui.dashboard import GAMMAS, LearningDashboard, _measured
+from crawlerlib.ui.dashboard import GAMMAS, _measured
 from crawlerlib.worlds.crawler import CrawlerSim
 
 pytestmark = pytest.mark.timeout(60)
 NS = {"s": "http://www.w3.org/2000/svg"}
 A = cl.Action
-FAST_ROBOT = {"move_time": 0, "transport": "tcp", "timeout": 0.5, "startup_timeout": 1.0}
-
-
-@pytest.fixture
-def dashboards():
-    made = []
-
-    def make(env=None, **options):
-        options.setdefault("speed", None)
-        options.setdefault("virtual_options", FAST_ROBOT)
-        options.setdefault("name", f"text-{len(made)}")
-        dashboard = LearningDashboard(env, **options)
-        made.append(dashboard)
-        return dashboard
-
-    yield make
-    for dashboard in made:
-        dashboard.close()
-
-
-def wait_for(condition, timeout=10.0):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            raise AssertionError("timed out")
-        time.sleep(0.01)
 
 
 class Clock:

@@ -4,18 +4,11 @@ import threading
 import time
 
 import pytest
+from ui_helpers import wait_for
 
 from crawlerlib.ui.runner import Runner, Throttle
 
 pytestmark = pytest.mark.timeout(30)
-
-
-def wait_for(condition, timeout=5.0):
-    end = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > end:
-            raise AssertionError("timed out")
-        time.sleep(0.005)
 
 
 def test_throttle_says_yes_at_most_fps_times_a_second():
