@@ -13,6 +13,7 @@ from collections import Counter
 import numpy as np
 
 from crawlerlib.learning.evaluation import best_gait
+from crawlerlib.learning.helpers import q_values
 from crawlerlib.lessons.scratch import forget_scratch_folders, scratch_folder  # noqa: F401 (re-exported)
 
 
@@ -92,7 +93,7 @@ def columns(cells: list[str], widths: list[int]) -> str:
 
 def finite(Q) -> np.ndarray:
     """Planned Q-values with the impossible moves' ``-inf`` replaced by 0 (to start a QTable from)."""
-    values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    values = np.asarray(q_values(Q), dtype=float)
     return np.where(np.isfinite(values), values, 0.0)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.evaluation import greedy_cycle
+from crawlerlib.learning.helpers import greedy_mask
 from crawlerlib.worlds.gridworld import as_gridworld
 
 
@@ -153,7 +154,7 @@ def changing_floors(floors: Sequence, *, steps_per_floor: int = 1000, alpha=0.5,
         for t in range(steps_per_floor):
             mask = valid[state]
             values = np.where(mask, Q[index, state], -np.inf)
-            best = values == values.max(axis=1, keepdims=True)
+            best = greedy_mask(values)
             if softmax:
                 weights = np.exp((values - values.max(axis=1, keepdims=True)) / temp_run[:, None])
                 cumulative = np.cumsum(weights, axis=1)

@@ -18,6 +18,7 @@ import numpy as np
 from crawlerlib._validate import check_int, check_number
 from crawlerlib.learning.batch import _GaitTracker
 from crawlerlib.learning.evaluation import best_gait, steps_to_hold
+from crawlerlib.learning.helpers import greedy_mask, running_mean
 from crawlerlib.worlds.gridworld import as_gridworld
 
 
@@ -112,7 +113,7 @@ def model_based_runs(world, *, seeds: int, steps: int, gamma: float = 0.9, optim
     world_rng = np.random.default_rng(np.random.SeedSequence([runs, steps, seed, 2012]))
     for t in range(steps):
         values = Q[index, state]
-        best = values == values.max(axis=1, keepdims=True)
+        best = greedy_mask(values)
         action = (rng.random((runs, 4)) * best).argmax(axis=1)
         nxt, reward = sampler.sample_batch(state, action, world_rng)[:2]
         visits[index, state, action] += 1
@@ -174,8 +175,7 @@ def band(rewards: np.ndarray, window: int = 50) -> tuple[np.ndarray, np.ndarray,
     averaged over the runs, with its 95 % confidence band (± 1.96 standard errors)."""
     rewards = np.asarray(rewards, dtype=float)
     window = check_int("window", window, 1)
-    kernel = np.ones(window) / window
-    smooth = np.array([np.convolve(run, kernel, mode="valid") for run in rewards])
+    smooth = running_mean(rewards, window, partial=False)
     mean = smooth.mean(axis=0)
     half = 1.96 * smooth.std(axis=0, ddof=1) / np.sqrt(len(smooth)) if len(smooth) > 1 else 0 * mean
     steps = np.arange(window, rewards.shape[1] + 1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from crawlerlib.draw import EDITOR_ORDER
+from crawlerlib.learning.helpers import q_values
 from crawlerlib.worlds.actions import ACTION_ARROWS, Action
 from crawlerlib.worlds.gridworld import as_gridworld
 from crawlerlib.worlds.labels import cell_label, column_letters
@@ -61,7 +62,7 @@ def value_grid(V, rows: int, cols: int, digits: int = 1) -> str:
 def policy_grid(Q, world, cycle=None) -> str:
     """The greedy action of every cell as an arrow; cells of ``cycle`` in brackets."""
     grid = as_gridworld(world)
-    values = np.asarray(Q.values if hasattr(Q, "values") else Q, dtype=float)
+    values = np.asarray(q_values(Q), dtype=float)
     best = np.where(grid.valid, values, -np.inf).argmax(axis=1)
     marked = _cycle_cells(cycle)
 
