@@ -117,3 +117,27 @@ class ScriptedRobot:
     def close(self) -> None:
         self.listener.close()
         self.thread.join(timeout=5)
+
+
+def random_steps(env, n: int, seed: int = 0) -> list[tuple]:
+    """``n`` random possible steps: (cell before, action, reward as int, cell after) each."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    steps = []
+    for _ in range(n):
+        s = env.state
+        a = int(rng.choice(np.flatnonzero(env.action_mask())))
+        s2, r, *_ = env.step(a)
+        steps.append((env.cell(s), a, int(r), env.cell(s2)))
+    return steps
+
+
+def assert_in_sync(env, virtual) -> None:
+    """The driver's idea of the robot equals the robot's, and the next steps agree with its log."""
+    env.reset()
+    assert env.cell(env.state) == virtual.firmware.cell
+    before = len(walks(virtual))
+    steps = random_steps(env, 10, seed=1)
+    log = [(e.before, e.action, e.reward, e.after) for e in walks(virtual)[before:]]
+    assert steps == log

@@ -8,11 +8,10 @@ class each. The robot is exact (``noise=0, move_time=0``) so every reward is kno
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
-from conftest import exact_robot
-from robot_helpers import TIMEOUT, walks
+from robot_helpers import TIMEOUT, assert_in_sync, random_steps, walks
 
+from conftest import exact_robot
 from crawlerlib import Action
 from crawlerlib.robot import protocol
 from crawlerlib.robot.environment import CrawlerRobot
@@ -25,25 +24,6 @@ from crawlerlib.robot.errors import (
 )
 
 WALK = protocol.WALK_AND_RETURN
-
-
-def _steps(env, n, seed=0):
-    rng = np.random.default_rng(seed)
-    steps = []
-    for _ in range(n):
-        s = env.state
-        a = int(rng.choice(np.flatnonzero(env.action_mask())))
-        s2, r, *_ = env.step(a)
-        steps.append((env.cell(s), a, int(r), env.cell(s2)))
-    return steps
-
-
-def _in_sync(env, virtual):
-    env.reset()
-    assert env.cell(env.state) == virtual.firmware.cell
-    before = len(walks(virtual))
-    steps = _steps(env, 10, seed=1)
-    assert steps == [(e.before, e.action, e.reward, e.after) for e in walks(virtual)[before:]]
 
 
 class EndToEnd:
@@ -70,7 +50,7 @@ class EndToEnd:
 
     def test_steps_agree_with_the_robots_own_log(self, robot, virtual):
         robot.reset()
-        steps = _steps(robot, 100)
+        steps = random_steps(robot, 100)
         assert steps == [(e.before, e.action, e.reward, e.after) for e in walks(virtual)]
         assert robot.stats.timeouts == robot.stats.protocol_errors == robot.stats.retries == 0
 
@@ -79,20 +59,20 @@ class EndToEnd:
         virtual.inject("drop", command=WALK)
         with pytest.raises(RobotTimeout):
             robot.step(Action.RIGHT)
-        _in_sync(robot, virtual)
+        assert_in_sync(robot, virtual)
 
     def test_damage_is_an_error_never_a_wrong_state(self, robot, virtual):
         robot.reset()
         virtual.inject("corrupt", command=WALK, byte=2, value=2)  # another cell on the grid
         with pytest.raises(ProtocolError):
             robot.step(Action.RIGHT)
-        _in_sync(robot, virtual)
+        assert_in_sync(robot, virtual)
 
     def test_garbage_before_a_reply_is_skipped(self, robot, virtual):
         robot.reset()
         virtual.inject("garbage", command=WALK, data=b"\x00\xff\x03\x07noise\r\n")
         assert robot.step(Action.RIGHT)[:2] == (robot.state_index("B3"), 17.0)
-        _in_sync(robot, virtual)
+        assert_in_sync(robot, virtual)
 
     def test_a_disconnect_is_reported_and_the_robot_can_be_reconnected(self, robot, virtual):
         robot.reset()
@@ -100,7 +80,7 @@ class EndToEnd:
         with pytest.raises(RobotDisconnected, match="reconnect"):
             robot.step(Action.RIGHT)
         robot.reconnect()
-        _in_sync(robot, virtual)
+        assert_in_sync(robot, virtual)
         assert walks(virtual)[0].after == (3, 1)  # the lost walk did move it to B3
 
     def test_an_arduino_that_restarts_on_open_is_waited_for(self, tmp_path):

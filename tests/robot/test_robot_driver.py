@@ -10,10 +10,9 @@ from __future__ import annotations
 import errno
 import time
 
-import numpy as np
 import pytest
 import serial
-from robot_helpers import SLACK, TIMEOUT, walks
+from robot_helpers import SLACK, TIMEOUT, assert_in_sync, random_steps, walks
 
 from crawlerlib import Action
 from crawlerlib.robot import protocol
@@ -30,27 +29,6 @@ from crawlerlib.robot.ports import explain_open_error, open_port
 from crawlerlib.robot.virtual import VirtualRobot
 
 WALK, STATE = protocol.WALK_AND_RETURN, protocol.GET_CURRENT_STATE
-
-
-def random_steps(env, n, seed=0):
-    rng = np.random.default_rng(seed)
-    steps = []
-    for _ in range(n):
-        s = env.state
-        a = int(rng.choice(np.flatnonzero(env.action_mask())))
-        s2, r, *_ = env.step(a)
-        steps.append((env.cell(s), a, int(r), env.cell(s2)))
-    return steps
-
-
-def assert_in_sync(env, virtual):
-    """The driver's idea of the robot equals the robot's, and the next steps agree with its log."""
-    env.reset()
-    assert env.cell(env.state) == virtual.firmware.cell
-    before = len(walks(virtual))
-    steps = random_steps(env, 10, seed=1)
-    log = [(e.before, e.action, e.reward, e.after) for e in walks(virtual)[before:]]
-    assert steps == log
 
 
 class Timer:
