@@ -17,7 +17,7 @@ a few repeats), because the machines we run on are shared and noisy:
 - steps until each learner holds the best gait (its greedy gait is the best one
   and stays so to the end of the run), median and 90th percentile over 100 seeds,
   on the recorded robot and on the simulator (noise 1, as in the lessons), with the
-  hyper-parameters below, and for Q-learning with the README's settings.
+  hyper-parameters below, and for Q-learning with the paper's settings.
 """
 
 from __future__ import annotations
@@ -43,8 +43,9 @@ GAMMA = 0.9
 #: The simulator as the lessons use it (03–06 and docs/crawler_model.md): Gaussian sensor noise
 #: of 1 tick on every reward. (The default CrawlerSim() is noise-free.)
 SIM_NOISE = 1.0
-#: The README's example: Q-learning with α 0.3, γ 0.9, ε 0.1, Q = 0 (a row of its own).
-README = dict(alpha=0.3, epsilon=0.1, initial=0.0)
+#: The paper's Q-learning settings: α 0.3, γ 0.9, ε 0.1, Q = 0 (a row of its own; the README
+#: now uses cl.LAB_SETTINGS).
+PAPER = dict(alpha=0.3, epsilon=0.1, initial=0.0)
 
 #: Per learner and world: the settings that learned the best gait fastest, preferring settings
 #: where ≥ 90 % of the runs end with the best gait (γ = 0.9 is part of the task); ``steps`` is
@@ -293,9 +294,9 @@ def learner_rows() -> list[dict]:
             params = ", ".join(f"{k}={v:g}" for k, v in chosen.items())
             rows.append(row(f"{learner} steps to best gait ({where}), median", float(np.median(held)),
                             None, None, goal, f"{_summary(held, steps)}; γ={GAMMA:g}, {params}"))
-        held = td_steps_to_best(world, "q_learning", settings["steps"], README)
-        params = ", ".join(f"{k}={v:g}" for k, v in README.items())
-        rows.append(row(f"q_learning, README settings, steps to best gait ({where}), median",
+        held = td_steps_to_best(world, "q_learning", settings["steps"], PAPER)
+        params = ", ".join(f"{k}={v:g}" for k, v in PAPER.items())
+        rows.append(row(f"q_learning, the paper's settings, steps to best gait ({where}), median",
                         float(np.median(held)), None, None, "",
                         f"{_summary(held, settings['steps'])}; γ={GAMMA:g}, {params} (not tuned)"))
     return rows
