@@ -14,6 +14,7 @@ the stepper widget that show planning one sweep at a time.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -49,27 +50,63 @@ class Sweep:
 
 def bellman_backup(model: TabularModel, V: np.ndarray, gamma: float) -> np.ndarray:
     """One Bellman update: ``Q(s, a)`` from ``V``; impossible actions get ``-inf``."""
-    if model.next_states.shape[-1] == 1:
-        Q = model.rewards + gamma * (model.probs * V[model.next_states]).sum(axis=-1)
-    else:  # Σ_k probs · V in one pass: quicker than product-then-sum for K > 1
-        Q = model.rewards + gamma * np.einsum("sak,sak->sa", model.probs, V[model.next_states])
-    return np.where(model.valid, Q, -np.inf)
+    return _Sweeper(model).backup(V, gamma)
 
 
 def state_values(model: TabularModel, Q: np.ndarray) -> np.ndarray:
     """``V(s) = max_a Q(s, a)``; 0 for terminal states and states without a possible action."""
-    stuck = model.terminal | ~_by_action(np.logical_or, model.valid)
-    best = _by_action(np.maximum, np.where(model.valid, Q, -np.inf))
-    return np.where(stuck, 0.0, best)
+    return _Sweeper(model).values(np.where(model.valid, Q, -np.inf))
+
+
+class _Sweeper:
+    """A model's arrays laid out once for fast sweeps: the same Bellman update, quicker.
+
+    A sweep reads ``V`` at every outcome and weighs it by its probability. It is
+    done as ``K`` in-place passes over contiguous, action-major ``(4, S)`` arrays,
+    which makes fewer temporaries than one gather of the whole ``(S, 4, K)`` block.
+    When every action has the same outcome states (a slippery grid: outcome ``k`` is
+    "went in direction k"), ``V`` is read once per state rather than once per action.
+    benchmarks/bench_core.py times it against pymdptoolbox.
+    """
+
+    def __init__(self, model: TabularModel):
+        next_states, k = model.next_states, model.next_states.shape[-1]
+        self.shared = k > 1 and bool((next_states == next_states[:, :1]).all())
+        outcomes = next_states[:, 0, :].T if self.shared else next_states.transpose(2, 1, 0)
+        self.outcomes = np.ascontiguousarray(outcomes)  # (K, S) if shared, else (K, 4, S)
+        self.probs = np.ascontiguousarray(model.probs.transpose(2, 1, 0))  # (K, 4, S)
+        self.certain = k == 1 and bool((self.probs == 1.0).all())
+        self.rewards = np.where(model.valid, model.rewards, -np.inf).T.copy()  # -inf: impossible
+        self.stuck = model.terminal | ~_by_action(np.logical_or, model.valid)
+        self.any_stuck = bool(self.stuck.any())
+        self._term = np.empty(self.rewards.shape)
+
+    def backup(self, V: np.ndarray, gamma: float) -> np.ndarray:
+        """``Q = R + γ Σ_k P_k V[next_k]``, with ``-inf`` for impossible actions (a new array)."""
+        if self.certain:  # one sure outcome per (s, a): no weights to multiply by
+            Q = V.take(self.outcomes[0])
+        else:
+            Q = np.multiply(self.probs[0], V.take(self.outcomes[0]))
+            for outcomes, probs in zip(self.outcomes[1:], self.probs[1:]):
+                np.multiply(probs, V.take(outcomes), out=self._term)
+                Q += self._term
+        Q *= gamma
+        Q += self.rewards
+        return Q.T  # (S, 4), a view of the action-major array
+
+    def values(self, Q: np.ndarray) -> np.ndarray:
+        """``V(s) = max_a Q(s, a)`` of a backed-up ``Q``; 0 where the robot is stuck or done."""
+        best = _by_action(np.maximum, Q)
+        return np.where(self.stuck, 0.0, best) if self.any_stuck else best
 
 
 def _by_action(ufunc, values: np.ndarray) -> np.ndarray:
     """``ufunc`` over the 4 action columns, e.g. the row-wise maximum of an (S, 4) array.
 
-    Same result as ``values.max(axis=1)``, but numpy reduces the four columns
-    element-wise faster than it reduces each short row (benchmarks/bench_core.py).
+    Same result as ``values.max(axis=1)``, but numpy combines the four columns
+    element-wise much faster than it reduces each short row.
     """
-    return ufunc.reduce([values[:, a] for a in range(values.shape[1])])
+    return functools.reduce(ufunc, (values[:, a] for a in range(values.shape[1])))
 
 
 def value_iteration_sweeps(world, gamma: float, V0: np.ndarray | None = None) -> Iterator[Sweep]:
@@ -77,10 +114,11 @@ def value_iteration_sweeps(world, gamma: float, V0: np.ndarray | None = None) ->
     model = model_of(world)
     gamma = _check_gamma(gamma, model)
     V = np.zeros(model.n_states) if V0 is None else np.array(V0, dtype=float)
+    sweeper = _Sweeper(model)
     index = 0
     while True:
-        Q = bellman_backup(model, V, gamma)
-        new_V = state_values(model, Q)
+        Q = sweeper.backup(V, gamma)
+        new_V = sweeper.values(Q)
         index += 1
         residual = float(np.max(np.abs(new_V - V))) if V.size else 0.0
         V = new_V

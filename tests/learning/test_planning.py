@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.learning.planning import bellman_backup, model_of, state_values
+from crawlerlib.learning.planning import bellman_backup, model_of, state_values, value_iteration_sweeps
 
 mdp = pytest.importorskip("mdptoolbox.mdp")
 
@@ -73,6 +73,36 @@ def test_value_iteration_solves_the_bellman_equation_of_its_greedy_policy(kwargs
     # and no other action improves on it (V is optimal, not just consistent)
     assert np.allclose(Q[model.valid], bellman_backup(model, V, gamma)[model.valid], atol=1e-8)
     assert np.all(V[model.terminal] == 0)
+
+
+def random_model(seed, n=30, k=3, shared=False):
+    """A model with ``k`` random outcomes per (s, a), the same states for every action if ``shared``."""
+    rng = np.random.default_rng(seed)
+    next_states = rng.integers(0, n, (n, 1 if shared else 4, k)).repeat(4 if shared else 1, axis=1)
+    probs = rng.random((n, 4, k))
+    valid = rng.random((n, 4)) < 0.8
+    valid[0] = False  # a state without a possible action
+    terminal = np.zeros(n, bool)
+    terminal[1] = True
+    return cl.TabularModel(next_states=next_states, probs=probs / probs.sum(-1, keepdims=True),
+                           rewards=rng.normal(0, 2, (n, 4)), valid=valid, terminal=terminal)
+
+
+@pytest.mark.parametrize("shared", [False, True], ids=["outcomes-per-action", "shared-outcomes"])
+@pytest.mark.parametrize("k", [1, 3])
+def test_a_sweep_is_the_bellman_update_written_with_a_dense_matrix(k, shared):
+    """The fast sweep's layouts (action-major, shared outcomes) change nothing in Q or V."""
+    model = random_model(seed=k, k=k, shared=shared)
+    V = np.random.default_rng(9).normal(0, 5, model.n_states)
+    expected_Q = model.rewards + 0.9 * transition_matrix(model) @ V
+    Q = bellman_backup(model, V, 0.9)
+    assert Q.shape == (model.n_states, 4)
+    assert np.allclose(Q[model.valid], expected_Q[model.valid]) and np.all(Q[~model.valid] == -np.inf)
+    expected_V = np.where(model.valid, expected_Q, -np.inf).max(axis=1)
+    expected_V[~model.valid.any(axis=1) | model.terminal] = 0.0
+    assert np.allclose(state_values(model, Q), expected_V)
+    sweep = next(value_iteration_sweeps(model, 0.9, V0=V))
+    assert np.allclose(sweep.V, expected_V) and np.allclose(sweep.Q[model.valid], expected_Q[model.valid])
 
 
 @pytest.mark.parametrize("kwargs", WORLDS)
