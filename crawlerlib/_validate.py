@@ -9,6 +9,7 @@ a learning loop.
 from __future__ import annotations
 
 import math
+import operator
 from numbers import Integral, Real
 
 
@@ -93,7 +94,7 @@ def checked_property(name: str, low: float | None = None, high: float | None = N
         setattr(self, attr, check_number(name, value, low, high,
                                          low_open=low_open, high_open=high_open))
 
-    return property(lambda self: getattr(self, attr), setter)
+    return property(operator.attrgetter(attr), setter)  # attrgetter: no Python call per read
 
 
 def short_repr(value: object, limit: int = 40) -> str:

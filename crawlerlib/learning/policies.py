@@ -60,7 +60,8 @@ def best_indices(values: np.ndarray, mask=None) -> np.ndarray:
     """Indices of the possible actions of one state whose value is the highest (all of
     them on ties). For a bool mask over a whole table use
     :func:`crawlerlib.learning.helpers.greedy_mask`."""
-    return np.array(_best(_as_list(values), mask))
+    row = _as_list(values)
+    return np.array(_best(row, _mask_list(mask, len(row))))
 
 
 #: The older name of :func:`best_indices` (kept working; the drawings' ``best_actions``
@@ -96,9 +97,9 @@ def _possible_list(mask, n: int) -> list[int]:
     return list(compress(range(n), _mask_list(mask, n)))
 
 
-def _best(row: list, mask) -> list[int]:
-    """The possible actions with the highest value in ``row``."""
-    ok = _mask_list(mask, len(row))
+def _best(row: list, ok: list) -> list[int]:
+    """The possible actions (``ok``: a flag for each, see :func:`_mask_list`) with the
+    highest value in ``row``."""
     top = max(compress(row, ok))
     if row.count(top) == 1:  # the usual case: a single best value, so no tie to look for
         return [row.index(top)]
@@ -170,7 +171,8 @@ class Greedy(Policy):
         return p / p.sum()
 
     def select(self, state, mask=None) -> int:
-        return self._pick(_best(_as_list(self.values.action_values(state)), mask))
+        row = _as_list(self.values.action_values(state))
+        return self._pick(_best(row, _mask_list(mask, len(row))))
 
 
 class RandomPolicy(Policy):
@@ -268,12 +270,13 @@ class EpsilonGreedy(Policy):
 
     def select(self, state, mask=None) -> int:
         row = _as_list(self.values.action_values(state))
+        ok = _mask_list(mask, len(row))
         if self.rng.random() < self.epsilon:
-            return self._pick(_possible_list(mask, len(row)))
-        return self._pick(_best(row, mask))
+            return self._pick(list(compress(range(len(row)), ok)))
+        return self._pick(_best(row, ok))
 
     def after_step(self) -> None:
-        if self.decay == "constant":
+        if self._decay == "constant":  # the checked value, read without the property every step
             return
         if self.epsilon <= self.min_epsilon:
             return  # never decay below min_epsilon, and never raise ε up to it

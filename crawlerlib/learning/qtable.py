@@ -52,10 +52,27 @@ class QTable:
     """
 
     def __init__(self, env, initial: float = 0.0) -> None:
-        self.rows, self.cols, self.valid = _grid_of(env)
+        self.rows, self.cols, valid = _grid_of(env)
         self.n_states = self.rows * self.cols
+        self.valid = valid
         self.initial = check_number("initial", initial)
         self.values = np.full((self.n_states, N_ACTIONS), self.initial)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(S, 4)`` bool, the moves possible in each state: the world's, so read-only."""
+        return self._valid
+
+    @valid.setter
+    def valid(self, valid) -> None:
+        array = np.asarray(valid)
+        if array.shape != (self.n_states, N_ACTIONS) or (
+                array.dtype != bool and not np.isin(array, (0, 1)).all()):
+            raise ValueError(f"valid must be a ({self.n_states}, 4) array of True/False (or 1/0), "
+                             f"a flag for each move of each state; got {short_repr(valid)}")
+        self._valid = array.astype(bool)  # the table's own copy
+        self._valid.flags.writeable = False
+        self._possible = self._valid.tolist()  # as Python flags, for max_value at every step
 
     # --- values ---------------------------------------------------------------------------
 
@@ -132,6 +149,8 @@ class QTable:
 
     def action_values(self, state: int) -> np.ndarray:
         """The four values of ``state`` (a view; impossible actions included)."""
+        if type(state) is int and 0 <= state < self.n_states:  # every step: checked inline
+            return self.values[state]
         return self.values[self._checked_key(state)]
 
     def max_value(self, state: int) -> float:
@@ -140,7 +159,7 @@ class QTable:
         # Q-learning asks this at every step.
         if not 0 <= state < self.n_states:
             self._check_index(0, state)
-        return max(compress(self.values[state].tolist(), self.valid[state].tolist()), default=0.0)
+        return max(compress(self.values[state].tolist(), self._possible[state]), default=0.0)
 
     def masked(self) -> np.ndarray:
         """A copy with ``-inf`` for impossible actions."""
@@ -159,7 +178,7 @@ class QTable:
     def copy(self) -> QTable:
         twin = object.__new__(QTable)
         twin.rows, twin.cols, twin.n_states = self.rows, self.cols, self.n_states
-        twin.valid, twin.initial, twin.values = self.valid.copy(), self.initial, self.values.copy()
+        twin.valid, twin.initial, twin.values = self.valid, self.initial, self.values.copy()
         return twin
 
     # --- files ----------------------------------------------------------------------------

@@ -34,7 +34,15 @@ import math
 import numpy as np
 
 from crawlerlib._validate import check_number, checked_property
-from crawlerlib.learning.policies import Policy, _as_list, _best, _possible, _possible_list, best_actions
+from crawlerlib.learning.policies import (
+    Policy,
+    _as_list,
+    _best,
+    _mask_list,
+    _possible,
+    _possible_list,
+    best_actions,
+)
 
 
 class VDBE(Policy):
@@ -117,7 +125,7 @@ class VDBE(Policy):
         row = _as_list(self.values.action_values(state))
         if self.rng.random() < self.epsilon_of(state):
             return self._explore(row, mask)
-        return self._pick(_best(row, mask))
+        return self._pick(_best(row, _mask_list(mask, len(row))))
 
     def _explore_probabilities(self, values: np.ndarray, possible: np.ndarray) -> np.ndarray:
         return possible / possible.sum()

@@ -180,15 +180,15 @@ class GridEnv(gym.Env):
         self.steps += 1
         limit = self._max_steps  # the checked value, read without the property on every step
         truncated = limit is not None and self.steps >= limit and not terminated
-        info = self._info(invalid=not possible, extra=extra)
+        info = self._info(not possible)
+        info.update(extra)
         return self.state, float(reward), bool(terminated), bool(truncated), info
 
-    def _info(self, invalid: bool, extra: dict | None = None) -> dict[str, Any]:
+    def _info(self, invalid: bool) -> dict[str, Any]:
         return {
             "action_mask": self._mask_rows[self.state].copy(),  # a copy: the caller may write to it
             "invalid_action": invalid,
             "label": self._labels[self.state],
-            **(extra or {}),
         }
 
     def render(self) -> str | None:

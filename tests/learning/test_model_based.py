@@ -282,8 +282,9 @@ def test_a_model_for_other_walls_or_a_corrupt_file_is_refused(tmp_path):
     _, learner = _learned(world)
     learner.save_model(tmp_path / "m.npz")
     walled = cl.QTable(world)
-    walled.valid = walled.valid.copy()
-    walled.valid[learner.visits > 0] = False
+    fewer_moves = walled.valid.copy()
+    fewer_moves[learner.visits > 0] = False
+    walled.valid = fewer_moves
     from crawlerlib.learning.model_based import ModelFileError
     with pytest.raises(ModelFileError, match="other walls/limits"):
         ModelBasedLearner.load_model(tmp_path / "m.npz", walled)

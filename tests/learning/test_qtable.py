@@ -70,8 +70,9 @@ def test_reset_and_copy(table):
     assert np.all(table.values == 0.5) and not np.all(twin.values == 0.5)
     table.reset(initial=3)
     assert table.initial == 3 and np.all(table.values == 3)
-    twin.valid[0, 1] = False
-    assert table.valid[0, 1]
+    with pytest.raises(ValueError, match="read-only"):
+        twin.valid[0, 1] = False  # the world's moves: they change only with the world
+    assert table.valid[0, 1] and twin.valid[0, 1]
 
 
 @pytest.mark.parametrize("bad", [float("nan"), "high", None, float("inf"), True])

@@ -67,7 +67,6 @@ def test_a_table_with_a_nan_written_directly_is_not_saved(tmp_path, Q, bad):
     lambda Q: setattr(Q, "initial", float("nan")),
     lambda Q: setattr(Q, "values", np.zeros((11, 4))),
     lambda Q: setattr(Q, "values", np.full((12, 4), "x")),
-    lambda Q: setattr(Q, "valid", np.ones((12, 4), np.int8)),
     lambda Q: setattr(Q, "rows", 2000),
 ])
 def test_a_table_that_load_would_refuse_is_never_written(tmp_path, Q, change):
@@ -75,6 +74,13 @@ def test_a_table_that_load_would_refuse_is_never_written(tmp_path, Q, change):
     with pytest.raises(ValueError, match="cannot be saved"):
         Q.save(tmp_path / "q.npz")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("moves", [np.ones((11, 4), bool), np.full((12, 4), 2), np.full((12, 4), "x")])
+def test_a_table_refuses_moves_of_another_shape_or_not_flags(Q, moves):
+    with pytest.raises(ValueError, match=r"valid must be a \(12, 4\) array of True/False"):
+        Q.valid = moves
+    assert Q.valid.shape == (12, 4) and Q.valid.dtype == bool
 
 
 def test_every_table_that_saves_loads(tmp_path):
