@@ -2,7 +2,8 @@
 
 Introduced in lesson 07, with the dynamics of Sutton & Barto, 2nd ed., §10.1
 (the same as Gymnasium's ``MountainCar-v0``). :func:`mountain_car_step` is the
-model as a pure function, so a test or a student can compute a step by hand.
+model as a pure function, so a test or a student can compute a step by hand;
+:func:`mountain_car_svg` and :func:`mountain_car_text` draw a state.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from crawlerlib import draw
 from crawlerlib._validate import check_choice, check_int, check_number
-from crawlerlib.continuous import render
 
 MIN_POSITION, MAX_POSITION = -1.2, 0.5
 MAX_SPEED = 0.07
@@ -23,6 +24,8 @@ START_RANGE = (-0.6, -0.4)
 #: Action 0 pushes left, 1 does nothing, 2 pushes right.
 ACTION_NAMES = ("push left", "no push", "push right")
 RENDER_MODES = ("ansi", "svg")
+#: Colours of the picture: the hill, the car, the goal flag and a push.
+GROUND, CAR, FLAG, PUSH = "#8d6e63", "#1565c0", "#c62828", "#2e7d32"
 
 
 def mountain_car_step(position: float, velocity: float, action: int) -> tuple[float, float]:
@@ -151,12 +154,61 @@ class MountainCar(gym.Env):
 
     def to_svg(self, width: int = 400, height: int = 250) -> str:
         """The hill, the goal flag and the car as an SVG string (any render mode)."""
-        return render.mountain_car_svg(self.position, self.velocity, self.last_action,
-                                       width=width, height=height)
+        return mountain_car_svg(self.position, self.velocity, self.last_action, width=width, height=height)
 
     def to_text(self) -> str:
         """One line of text: the valley with the car ``o`` and the goal ``F``."""
-        return render.mountain_car_text(self.position, self.velocity)
+        return mountain_car_text(self.position, self.velocity)
 
     def __repr__(self) -> str:
         return f"MountainCar(max_steps={self.max_steps})"
+
+
+# --- the picture ----------------------------------------------------------------------------
+
+def mountain_car_svg(position: float, velocity: float = 0.0, action: int | None = None, *,
+                     width: int = 400, height: int = 250) -> str:
+    """The hill ``sin(3x)``, the goal flag and the car at ``position``.
+
+    ``action`` (0 left, 1 none, 2 right) draws the push as an arrow.
+    """
+    margin = 20
+
+    def to_px(x, y):
+        px = margin + (x - MIN_POSITION) / (MAX_POSITION - MIN_POSITION) * (width - 2 * margin)
+        py = height - margin - (y + 1.0) / 2.2 * (height - 2 * margin)
+        return px, py
+
+    xs = np.linspace(MIN_POSITION, MAX_POSITION, 80)
+    hill = " ".join("{:.1f},{:.1f}".format(*to_px(x, math.sin(3 * x))) for x in xs)
+    left, bottom = to_px(MIN_POSITION, -1.0)
+    right, _ = to_px(MAX_POSITION, -1.0)
+    body = [f'<polygon points="{left:.1f},{height} {hill} {right:.1f},{height}" '
+            f'fill="{GROUND}" fill-opacity="0.35" stroke="{GROUND}" stroke-width="2"/>']
+    fx, fy = to_px(GOAL_POSITION, math.sin(3 * GOAL_POSITION))
+    body.append(f'<line x1="{fx:.1f}" y1="{fy:.1f}" x2="{fx:.1f}" y2="{fy - 30:.1f}" '
+                f'stroke="{FLAG}" stroke-width="2"/><polygon points="{fx:.1f},{fy - 30:.1f} '
+                f'{fx - 16:.1f},{fy - 25:.1f} {fx:.1f},{fy - 20:.1f}" fill="{FLAG}"/>')
+    cx, cy = to_px(position, math.sin(3 * position))
+    # The car tilts with the hill; the slope 3 cos(3x) is rescaled to pixels.
+    span = MAX_POSITION - MIN_POSITION
+    pixels_per_height = (height - 2 * margin) / 2.2 / ((width - 2 * margin) / span)
+    slope = math.degrees(math.atan(-3 * math.cos(3 * position) * pixels_per_height))
+    body.append(f'<g transform="translate({cx:.1f},{cy:.1f}) rotate({slope:.1f})">'
+                f'<rect x="-14" y="-16" width="28" height="10" rx="3" fill="{CAR}"/>'
+                f'<circle cx="-8" cy="-4" r="4" fill="#212121"/>'
+                f'<circle cx="8" cy="-4" r="4" fill="#212121"/></g>')
+    if action in (0, 2):
+        body.append(draw.arrow(cx, cy - 30, action - 1, 26, PUSH))
+    body.append(f'<text x="{margin}" y="{margin}" font-family="sans-serif" font-size="12">'
+                f"x = {position:+.3f}   v = {velocity:+.4f}</text>")
+    return draw.document(width, height, body, f"Mountain car at x = {position:.3f}")
+
+
+def mountain_car_text(position: float, velocity: float, width: int = 60) -> str:
+    """One line: the valley from −1.2 to 0.5, the car ``o`` and the goal ``F``."""
+    line = ["_"] * width
+    line[-1] = "F"
+    at = round((position - MIN_POSITION) / (MAX_POSITION - MIN_POSITION) * (width - 1))
+    line[min(max(at, 0), width - 1)] = "o"
+    return f"|{''.join(line)}|  x={position:+.3f} v={velocity:+.4f}\n"

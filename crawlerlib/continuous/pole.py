@@ -4,7 +4,7 @@ Introduced in lesson 07, with the equations of motion of Barto, Sutton &
 Anderson (1983), "Neuronlike adaptive elements that can solve difficult
 learning control problems", including their cart and pole friction, and their
 Euler step of 0.02 s. :func:`cart_pole_accelerations` and :func:`cart_pole_step`
-are the model as pure functions.
+are the model as pure functions; :func:`pole_svg` and :func:`pole_text` draw a state.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from crawlerlib import draw
 from crawlerlib._validate import check_choice, check_int
-from crawlerlib.continuous import render
 from crawlerlib.continuous.mountain_car import is_action as _is_action
 
 GRAVITY = 9.8  # m/s²; with this sign an upright pole falls (as in Gymnasium's CartPole)
@@ -31,6 +31,8 @@ ANGLE_LIMIT = math.radians(12.0)  # rad, balancing fails beyond ±12°
 #: Start states are drawn uniformly within ±START_NOISE in each variable.
 START_NOISE = 0.05
 RENDER_MODES = ("ansi", "svg")
+#: Colours of the picture: the track, its ends, the cart, the pole and a push.
+TRACK, FLAG, CART, POLE, PUSH = "#616161", "#c62828", "#37474f", "#ef6c00", "#2e7d32"
 
 
 def cart_pole_accelerations(state, force: float) -> tuple[float, float]:
@@ -196,12 +198,64 @@ class PoleBalance(gym.Env):
 
     def to_svg(self, width: int = 400, height: int = 250) -> str:
         """The track, the cart and the pole as an SVG string (any render mode)."""
-        return render.pole_svg(self.state[0], self.state[2], self.last_action,
-                               width=width, height=height)
+        return pole_svg(self.state[0], self.state[2], self.last_action, width=width, height=height)
 
     def to_text(self) -> str:
         """Two lines of text: the pole's lean and the cart on the track."""
-        return render.pole_text(self.state[0], self.state[2])
+        return pole_text(self.state[0], self.state[2])
 
     def __repr__(self) -> str:
         return f"PoleBalance(swing_up={self.swing_up}, max_steps={self.max_steps})"
+
+
+# --- the picture --------------------------------------------------------------------------
+
+def pole_svg(x: float, theta: float, action: int | None = None, *, width: int = 400,
+             height: int = 250) -> str:
+    """The track (±2.4 m), the cart at ``x`` and the pole at angle ``theta`` from upright.
+
+    ``action`` (0 left, 1 right) draws the push as an arrow. The pole turns red
+    beyond ±12°.
+    """
+    margin = 20
+    scale = (width - 2 * margin) / (2 * TRACK_LIMIT + 1.0)  # pixels per metre
+    track_y = height - 40
+    cx = width / 2 + x * scale
+    pole_length = 1.0 * scale  # the full pole, twice the half-length
+    tip_x = cx + pole_length * math.sin(theta)
+    tip_y = track_y - 20 - pole_length * math.cos(theta)
+    fallen = abs((theta + math.pi) % (2 * math.pi) - math.pi) > ANGLE_LIMIT
+    limit_l, limit_r = width / 2 - TRACK_LIMIT * scale, width / 2 + TRACK_LIMIT * scale
+    body = [f'<line x1="{limit_l:.1f}" y1="{track_y}" x2="{limit_r:.1f}" y2="{track_y}" '
+            f'stroke="{TRACK}" stroke-width="3"/>',
+            f'<line x1="{limit_l:.1f}" y1="{track_y - 10}" x2="{limit_l:.1f}" '
+            f'y2="{track_y + 10}" stroke="{FLAG}" stroke-width="3"/>',
+            f'<line x1="{limit_r:.1f}" y1="{track_y - 10}" x2="{limit_r:.1f}" '
+            f'y2="{track_y + 10}" stroke="{FLAG}" stroke-width="3"/>',
+            f'<rect x="{cx - 25:.1f}" y="{track_y - 30}" width="50" height="24" rx="4" '
+            f'fill="{CART}"/>',
+            f'<line x1="{cx:.1f}" y1="{track_y - 20}" x2="{tip_x:.1f}" y2="{tip_y:.1f}" '
+            f'stroke="{FLAG if fallen else POLE}" stroke-width="6" stroke-linecap="round"/>',
+            f'<circle cx="{cx:.1f}" cy="{track_y - 20}" r="4" fill="#fafafa"/>']
+    if action in (0, 1):
+        direction = 1 if action == 1 else -1
+        body.append(draw.arrow(cx + direction * 30, track_y - 18, direction, 26, PUSH))
+    body.append(f'<text x="{margin}" y="{margin}" font-family="sans-serif" font-size="12">'
+                f"x = {x:+.2f} m   θ = {math.degrees(theta):+.1f}°</text>")
+    return draw.document(width, height, body, f"Cart at {x:.2f} m, pole at {math.degrees(theta):.1f}°")
+
+
+def pole_text(x: float, theta: float, width: int = 49) -> str:
+    """Two lines: the pole's lean (``|`` upright, ``/`` or ``\\`` leaning) above the cart."""
+    at = round((x + TRACK_LIMIT) / (2 * TRACK_LIMIT) * (width - 1))
+    at = min(max(at, 0), width - 1)
+    angle = (theta + math.pi) % (2 * math.pi) - math.pi
+    lean = "|" if abs(angle) <= math.radians(4) else ("/" if angle > 0 else "\\")
+    if abs(angle) > math.pi / 2:
+        lean = "v"  # hanging down
+    top = [" "] * width
+    top[at] = lean
+    track = ["-"] * width
+    track[at] = "#"
+    return (f" {''.join(top)}\n[{''.join(track)}]  x={x:+.2f} m "
+            f"theta={math.degrees(angle):+.1f} deg\n")

@@ -97,6 +97,15 @@ def text_color(value: float) -> str:
     return POSITIVE if value > 0 else NEGATIVE if value < 0 else ZERO
 
 
+def arrow(x: float, y: float, direction: int, length: float, colour: str) -> str:
+    """A horizontal arrow starting at (x, y), pointing right (+1) or left (−1)."""
+    tip = x + direction * length
+    head = tip - direction * 8
+    return (f'<line x1="{x:.1f}" y1="{y:.1f}" x2="{tip:.1f}" y2="{y:.1f}" stroke="{colour}" '
+            f'stroke-width="3"/><polygon points="{tip:.1f},{y:.1f} {head:.1f},{y - 5:.1f} '
+            f'{head:.1f},{y + 5:.1f}" fill="{colour}"/>')
+
+
 def _text(x: float, y: float, content: str, size: float, fill: str = "#212121",
           anchor: str = "middle", extra: str = "") -> str:
     return (f'<text x="{x:.1f}" y="{y:.1f}" font-size="{size:.1f}" fill="{fill}" '

@@ -17,6 +17,7 @@ import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.worlds.actions import N_ACTIONS
+from crawlerlib.worlds.crawler_files import load_sim, save_sim
 from crawlerlib.worlds.crawler_physics import (
     SURFACES,
     CrawlerGeometry,
@@ -310,17 +311,13 @@ class CrawlerSim(GridEnv):
 
         A teacher's fitted robot can be shared this way; :meth:`load` reads it back.
         """
-        from crawlerlib.worlds.crawler_files import save_sim
-
         return save_sim(self, path)
 
     @classmethod
     def load(cls, path, **kwargs) -> CrawlerSim:
         """Load a simulator saved by :meth:`save` (keyword arguments override saved settings,
         e.g. ``seed``). A damaged or foreign file raises :class:`CrawlerSimFileError`."""
-        from crawlerlib.worlds.crawler_files import load_sim
-
-        return load_sim(path, **kwargs)
+        return load_sim(path, CrawlerSim, **kwargs)
 
 
 def _check_geometry(geometry: CrawlerGeometry | None, rows: int, cols: int) -> CrawlerGeometry:

@@ -9,6 +9,9 @@ small JSON file (``sim.json``) that says which grid, geometry and ground it has:
 
 Every field is checked on load by the same validation as the constructors, so a
 damaged or foreign file is refused with a message that says what is wrong.
+
+This module does not import the simulator: :meth:`CrawlerSim.load` passes itself
+in as ``build``, so imports run one way (``crawler`` → ``crawler_files``).
 """
 
 from __future__ import annotations
@@ -48,8 +51,10 @@ def save_sim(sim, path: str | os.PathLike) -> Path:
     return atomic_write_text(path, json.dumps(sim_to_dict(sim), indent=1) + "\n")
 
 
-def load_sim(path: str | os.PathLike, **overrides):
+def load_sim(path: str | os.PathLike, build, **overrides):
     """Read a simulator written by :func:`save_sim`; ``overrides`` replace saved arguments.
+
+    ``build(rows, cols, **arguments)`` makes the simulator (``CrawlerSim``).
 
     Only a regular file of at most ``MAX_TEXT_BYTES`` is read (a link to a device or a FIFO
     is refused before any byte is read), and its JSON is parsed strictly.
@@ -61,15 +66,13 @@ def load_sim(path: str | os.PathLike, **overrides):
     except (OSError, UnicodeDecodeError) as error:
         raise CrawlerSimFileError(f"cannot read simulator file {str(path)!r}: {error}") from None
     try:
-        return sim_from_dict(data, **overrides)
+        return sim_from_dict(data, build, **overrides)
     except CrawlerSimFileError as error:
         raise CrawlerSimFileError(f"{str(path)!r}: {error}") from None
 
 
-def sim_from_dict(data: object, **overrides):
-    """Build a CrawlerSim from :func:`sim_to_dict`'s output, checking every field."""
-    from crawlerlib.worlds.crawler import CrawlerSim
-
+def sim_from_dict(data: object, build, **overrides):
+    """Build a CrawlerSim with ``build`` from :func:`sim_to_dict`'s output, checking every field."""
     problem = header_problem(data, FORMAT, VERSION, "simulator")
     if problem:
         raise CrawlerSimFileError(problem)
@@ -86,7 +89,7 @@ def sim_from_dict(data: object, **overrides):
         surface = Surface(**_fields_of(Surface, data["surface"], "surface"))
         kwargs = dict(geometry=geometry, surface=surface, noise=data["noise"], start=data["start"],
                       invert_encoder=data["invert_encoder"]) | overrides
-        return CrawlerSim(data["rows"], data["cols"], **kwargs)
+        return build(data["rows"], data["cols"], **kwargs)
     except (TypeError, ValueError) as error:
         raise CrawlerSimFileError(f"invalid simulator file: {error}") from None
 

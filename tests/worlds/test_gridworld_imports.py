@@ -1,9 +1,11 @@
-"""The grid world's modules import one way: format ← gridworld ← gridworld_files (issue 14 item 5).
+"""Imports run one way: format ← gridworld ← gridworld_files (issue 14 item 5), and no
+module of crawlerlib is part of an import circle.
 
 gridworld.py used to import gridworld_files inside ``save``/``load`` while
-gridworld_files imported gridworld: the project's one import circle. These
-tests read every import statement (also those inside functions), and import
-gridworld.py alone in a fresh interpreter.
+gridworld_files imported gridworld: the project's one import circle; crawler.py and
+crawler_files.py, and the continuous problems and their pictures, did the same with
+imports inside functions. These tests read every import statement (also those inside
+functions), and import gridworld.py alone in a fresh interpreter.
 """
 
 import ast
@@ -69,6 +71,13 @@ def test_no_grid_world_module_is_part_of_an_import_circle():
     for short in GRID_MODULES:
         name = f"crawlerlib.worlds.{short}"
         assert name not in _reachable(graph, name), f"{name} imports itself through other modules"
+
+
+def test_no_module_of_the_package_is_part_of_an_import_circle():
+    graph = _graph()
+    assert "crawlerlib.worlds.crawler_files" in graph["crawlerlib.worlds.crawler"]  # the reader sees it
+    circles = sorted(name for name in graph if name in _reachable(graph, name))
+    assert circles == [], f"these modules import themselves through others: {circles}"
 
 
 def test_gridworld_does_not_import_the_files_module_at_all():
