@@ -27,7 +27,7 @@ import numpy as np
 
 from crawlerlib._validate import check_choice, check_int, check_number
 from crawlerlib.learning.evaluation import Gait, best_gait, greedy_cycle, steps_to_hold
-from crawlerlib.learning.helpers import greedy_mask, q_values, running_mean
+from crawlerlib.learning.helpers import by_action, first_best, greedy_mask, q_values, running_mean
 from crawlerlib.learning.learners import LEARNERS, TRACES
 from crawlerlib.learning.learners import RANGES as LEARNER_RANGES
 from crawlerlib.learning.planning import model_of
@@ -263,7 +263,12 @@ class _EpsilonSchedule:
 
 
 class _BatchLearner:
-    """The state of all runs (Q-tables, states, traces) and one vectorised step."""
+    """The state of all runs (Q-tables, states, traces) and one vectorised step.
+
+    Every run's table is a block of rows in one flat view of ``Q`` (run ``i``'s state
+    ``s`` is row ``i·S + s``), so reading the rows of all runs is one ``take``: numpy's
+    ``take`` gathers rows many times quicker than fancy indexing ``Q[runs, states]``.
+    """
 
     def __init__(self, env, algorithm: str, params: list[dict], schedule: _EpsilonSchedule,
                  traces: str, episode_steps: int | None, track_gait: bool,
@@ -284,6 +289,9 @@ class _BatchLearner:
         else:
             self.Q = np.repeat(Q0[None], n, axis=0)
         self.E = np.zeros_like(self.Q) if algorithm in WITH_TRACES else None
+        self._rows = self.Q.reshape(-1, N_ACTIONS)  # views of Q: updates land in Q itself
+        self._entries = self.Q.reshape(-1)
+        self._first_row = self.runs * self.valid.shape[0]
         self.tracker = _GaitTracker(self.world, self.Q) if track_gait else None
 
     def run(self, steps: int) -> BatchResult:
@@ -315,6 +323,14 @@ class _BatchLearner:
                 state, in_episode, fresh = self.restart(ended, state, in_episode, fresh)
         return BatchResult(rewards, self.Q, state, self.params, self.algorithm, self.world, gaits)
 
+    def q_rows(self, state: np.ndarray) -> np.ndarray:
+        """``(runs, 4)``: each run's action values in its ``state`` (a copy)."""
+        return self._rows.take(self._first_row + state, axis=0)
+
+    def entries(self, state: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The flat positions in ``Q`` of each run's ``(state, action)``."""
+        return (self._first_row + state) * N_ACTIONS + action
+
     def restart(self, ended, state, in_episode, fresh):
         """Send the runs whose episode ended back to the start cell: a new episode
         (traces cleared, and a new first action chosen there)."""
@@ -328,17 +344,17 @@ class _BatchLearner:
     def select(self, state: np.ndarray, epsilon: np.ndarray) -> np.ndarray:
         """ε-greedy for every run: random among the possible actions with probability ε,
         else random among the best ones (ties broken at random, as ``cl.EpsilonGreedy``)."""
-        valid = self.valid[state]
-        best = greedy_mask(self.Q[self.runs, state], valid)
+        valid = self.valid.take(state, axis=0)
+        best = greedy_mask(self.q_rows(state), valid)
         explore = self.rng.random(len(state)) < epsilon
         allowed = np.where(explore[:, None], valid, best)
         keys = np.where(allowed, self.rng.random(valid.shape), -1.0)
-        return keys.argmax(axis=1)
+        return first_best(keys)
 
     def probabilities(self, state: np.ndarray, epsilon: np.ndarray) -> np.ndarray:
         """ε-greedy action probabilities ``(runs, 4)`` (for Expected SARSA)."""
-        valid = self.valid[state]
-        best = greedy_mask(self.Q[self.runs, state], valid)
+        valid = self.valid.take(state, axis=0)
+        best = greedy_mask(self.q_rows(state), valid)
         explore = epsilon[:, None] * valid / valid.sum(axis=1, keepdims=True)
         return explore + (1.0 - epsilon[:, None]) * best / best.sum(axis=1, keepdims=True)
 
@@ -346,20 +362,21 @@ class _BatchLearner:
 
     def next_value(self, next_state, next_action, epsilon) -> np.ndarray:
         """The bootstrapped value of the next state each learner uses in its target."""
-        q_next = self.Q[self.runs, next_state]
         if self.algorithm in ("q_learning", "q_lambda"):
-            return np.where(self.valid[next_state], q_next, -np.inf).max(axis=1)
+            possible = self.valid.take(next_state, axis=0)
+            return by_action(np.maximum, np.where(possible, self.q_rows(next_state), -np.inf))
         if self.algorithm == "expected_sarsa":
             p = self.probabilities(next_state, epsilon)
-            return (p * np.where(p > 0, q_next, 0.0)).sum(axis=1)
-        return q_next[self.runs, next_action]  # SARSA, SARSA(λ)
+            return by_action(np.add, p * np.where(p > 0, self.q_rows(next_state), 0.0))
+        return self._entries.take(self.entries(next_state, next_action))  # SARSA, SARSA(λ)
 
     def update(self, state, action, reward, next_state, terminated, next_action, epsilon) -> None:
         """One TD update of every run's Q-table (with traces for the λ learners)."""
         bootstrap = np.where(terminated, 0.0, self.next_value(next_state, next_action, epsilon))
-        delta = reward + self.gamma * bootstrap - self.Q[self.runs, state, action]
+        at = self.entries(state, action)
+        delta = reward + self.gamma * bootstrap - self._entries.take(at)
         if self.E is None:
-            self.Q[self.runs, state, action] += self.alpha * delta
+            self._entries[at] += self.alpha * delta  # one entry per run: no index repeats
             return
         if self.traces == "replacing":
             self.E[self.runs, state, action] = 1.0
@@ -372,7 +389,8 @@ class _BatchLearner:
         self.E *= keep[:, None, None]
 
     def is_greedy(self, state, action) -> np.ndarray:
-        return greedy_mask(self.Q[self.runs, state], self.valid[state])[self.runs, action]
+        greedy = greedy_mask(self.q_rows(state), self.valid.take(state, axis=0))
+        return greedy[self.runs, action]
 
 
 class _GaitTracker:

@@ -3,6 +3,8 @@
 - :class:`Range`: the values a parameter may take (the learners' and policies' ranges);
 - :func:`q_values`: the ``(S, 4)`` action values of a QTable, or an array as it is;
 - :func:`greedy_mask`: which possible actions have the highest value, for whole tables;
+- :func:`by_action` and :func:`first_best`: a reduction and an argmax over the four
+  actions of many states at once;
 - :func:`running_mean`: the mean of the last ``window`` values at every step.
 
 The learners, ``batch_run``, the evaluation, the drawings and the lessons use these
@@ -11,6 +13,7 @@ instead of their own copies, so a fix (a tie, an empty curve) lands everywhere a
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -45,6 +48,29 @@ def q_values(Q: Any) -> Any:
     return Q.values if hasattr(Q, "values") else Q
 
 
+def by_action(ufunc: np.ufunc, values: np.ndarray) -> np.ndarray:
+    """``ufunc`` over the last axis (the actions), e.g. ``by_action(np.maximum, Q)``, the
+    best value of every state.
+
+    The same as ``ufunc.reduce(values, axis=-1)``, but numpy reduces a short last axis
+    slowly, one row at a time; combining the four action columns element-wise is many
+    times quicker on a table of many states (batch runs and value iteration need that).
+    """
+    return functools.reduce(ufunc, (values[..., a] for a in range(values.shape[-1])))
+
+
+def first_best(values: np.ndarray) -> np.ndarray:
+    """The index of the largest value along the last axis, the first one on a tie: the
+    same as ``values.argmax(axis=-1)`` (for numbers, not NaN), quicker for the same reason
+    as :func:`by_action`."""
+    best, index = values[..., 0], np.zeros(values.shape[:-1], dtype=np.intp)
+    for a in range(1, values.shape[-1]):
+        column = values[..., a]
+        index = np.where(column > best, a, index)  # strictly larger: the first best stays
+        best = np.maximum(best, column)
+    return index
+
+
 def greedy_mask(values: Any, valid: Any = None, *, tol: float = 0.0) -> np.ndarray:
     """Bool ``(..., 4)``: true for the possible actions whose value is the highest of their
     state (several on a tie; within ``tol`` of it, if given).
@@ -56,11 +82,11 @@ def greedy_mask(values: Any, valid: Any = None, *, tol: float = 0.0) -> np.ndarr
     """
     values = np.asarray(q_values(values), dtype=float)
     if valid is None:
-        top = values.max(axis=-1, keepdims=True)
+        top = by_action(np.maximum, values)[..., None]
         return values >= top - tol if tol else values == top
     valid = np.asarray(valid, dtype=bool)
     candidates = np.where(valid, values, -np.inf)
-    top = candidates.max(axis=-1, keepdims=True)
+    top = by_action(np.maximum, candidates)[..., None]
     return valid & (candidates >= top - tol if tol else candidates == top)
 
 

@@ -14,7 +14,6 @@ the stepper widget that show planning one sweep at a time.
 
 from __future__ import annotations
 
-import functools
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crawlerlib._validate import check_int, check_number
+from crawlerlib.learning.helpers import by_action
 from crawlerlib.worlds.gridworld import as_gridworld
 from crawlerlib.worlds.model import TabularModel
 
@@ -77,7 +77,7 @@ class _Sweeper:
         self.probs = np.ascontiguousarray(model.probs.transpose(2, 1, 0))  # (K, 4, S)
         self.certain = k == 1 and bool((self.probs == 1.0).all())
         self.rewards = np.where(model.valid, model.rewards, -np.inf).T.copy()  # -inf: impossible
-        self.stuck = model.terminal | ~_by_action(np.logical_or, model.valid)
+        self.stuck = model.terminal | ~by_action(np.logical_or, model.valid)
         self.any_stuck = bool(self.stuck.any())
         self._term = np.empty(self.rewards.shape)
 
@@ -96,17 +96,8 @@ class _Sweeper:
 
     def values(self, Q: np.ndarray) -> np.ndarray:
         """``V(s) = max_a Q(s, a)`` of a backed-up ``Q``; 0 where the robot is stuck or done."""
-        best = _by_action(np.maximum, Q)
+        best = by_action(np.maximum, Q)
         return np.where(self.stuck, 0.0, best) if self.any_stuck else best
-
-
-def _by_action(ufunc, values: np.ndarray) -> np.ndarray:
-    """``ufunc`` over the 4 action columns, e.g. the row-wise maximum of an (S, 4) array.
-
-    Same result as ``values.max(axis=1)``, but numpy combines the four columns
-    element-wise much faster than it reduces each short row.
-    """
-    return functools.reduce(ufunc, (values[:, a] for a in range(values.shape[1])))
 
 
 def value_iteration_sweeps(world, gamma: float, V0: np.ndarray | None = None) -> Iterator[Sweep]:

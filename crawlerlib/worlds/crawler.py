@@ -231,12 +231,12 @@ class CrawlerSim(GridEnv):
             ``(next_states, rewards, terminated)`` arrays of that shape
             (``terminated`` is all False).
         """
-        states, actions = np.asarray(states), np.asarray(actions)
-        rewards = self._ticks[states, actions]
+        moves = np.asarray(states) * N_ACTIONS + np.asarray(actions)  # flat: take() is quick
+        rewards = self._ticks.take(moves)
         if self._noise:
-            sent = self.valid[states, actions]
-            rewards = rewards + sent * (self._noise * rng.standard_normal(states.shape))
-        return self.successor[states, actions], rewards, np.zeros(states.shape, dtype=bool)
+            sent = self.valid.take(moves)
+            rewards = rewards + sent * (self._noise * rng.standard_normal(moves.shape))
+        return self.successor.take(moves), rewards, np.zeros(moves.shape, dtype=bool)
 
     # --- stepping ---------------------------------------------------------------------------
 

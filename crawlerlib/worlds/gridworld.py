@@ -288,12 +288,12 @@ class GridWorld(GridEnv):
             choice = (rng.random(states.shape)[..., None] * valid.sum(-1, keepdims=True)).astype(int)
             random_action = (np.cumsum(valid, axis=-1) > choice).argmax(axis=-1)
             done = np.where(slipped, random_action, actions)
-        flat = self.rewards.reshape(self.n_states, N_ACTIONS)
-        next_states = self.successor[states, done]
-        rewards = flat[states, done]
+        moves = states * N_ACTIONS + done  # flat positions: take() is quicker than [states, done]
+        next_states = self.successor.take(moves)
+        rewards = self.rewards.take(moves)
         if self._reward_noise:
             rewards = rewards + self._reward_noise * rng.standard_normal(rewards.shape)
-        return next_states, rewards, self.ends()[next_states]
+        return next_states, rewards, self.ends().take(next_states)
 
     def ends(self) -> np.ndarray:
         """``(S,)``: the states where an episode ends, terminal cells and dead ends.

@@ -1,10 +1,10 @@
-"""The shared helpers: Range, q_values, greedy_mask, running_mean (each written once)."""
+"""The shared helpers: Range, q_values, greedy_mask, by_action, first_best, running_mean."""
 
 import numpy as np
 import pytest
 
 import crawlerlib as cl
-from crawlerlib.learning.helpers import Range, greedy_mask, q_values, running_mean
+from crawlerlib.learning.helpers import Range, by_action, first_best, greedy_mask, q_values, running_mean
 
 
 def test_q_values_of_a_table_and_of_an_array():
@@ -67,3 +67,15 @@ def test_a_range_checks_and_makes_a_checked_attribute():
     with pytest.raises(ValueError, match="got 2"):
         thing.alpha = 2
     assert thing.alpha == 0.5
+
+
+@pytest.mark.parametrize("shape", [(4,), (7, 4), (3, 5, 4), (6, 3)])
+def test_by_action_and_first_best_are_numpys_reductions_over_the_last_axis(shape):
+    rng = np.random.default_rng(len(shape))
+    values = rng.integers(-2, 3, shape).astype(float)  # small integers: many ties
+    values.flat[::5] = -np.inf  # impossible moves, as value iteration marks them
+    assert np.array_equal(by_action(np.maximum, values), values.max(axis=-1))
+    assert np.array_equal(by_action(np.add, np.nan_to_num(values)), np.nan_to_num(values).sum(axis=-1))
+    assert np.array_equal(first_best(values), values.argmax(axis=-1))  # the first best on a tie
+    flags = values > 0
+    assert np.array_equal(by_action(np.logical_or, flags), flags.any(axis=-1))
