@@ -40,9 +40,9 @@ from crawlerlib.learning.model_based import ModelBasedLearner  # noqa: E402
 SEEDS = 100
 GAMMA = 0.9
 
-#: The simulator as the lessons use it (03–06 and docs/crawler_model.md): Gaussian sensor noise
-#: of 1 tick on every reward. (The default CrawlerSim() is noise-free.)
-SIM_NOISE = 1.0
+#: The simulator as lesson 05 and the virtual robot use it: Gaussian sensor noise of 1.5 ticks
+#: on every reward. (The default CrawlerSim() is noise-free.)
+SIM_NOISE = 1.5
 #: The paper's Q-learning settings: α 0.3, γ 0.9, ε 0.1, Q = 0 (a row of its own; the README
 #: now uses cl.LAB_SETTINGS).
 PAPER = dict(alpha=0.3, epsilon=0.1, initial=0.0)
@@ -77,6 +77,7 @@ PAPER = dict(alpha=0.3, epsilon=0.1, initial=0.0)
 SETTINGS = {
     "recorded robot": {
         "steps": 1000,
+        "gamma": GAMMA,
         "q_learning": dict(alpha=1.0, epsilon=0.05, initial=60.0),
         "sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
         "expected_sarsa": dict(alpha=1.0, epsilon=0.05, initial=60.0),
@@ -86,6 +87,7 @@ SETTINGS = {
     },
     "simulator": {
         "steps": 3000,
+        "gamma": cl.LAB_SETTINGS["gamma"],
         "q_learning": dict(alpha=1.0, epsilon=0.0, initial=40.0),
         "sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
         "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
@@ -95,7 +97,7 @@ SETTINGS = {
     },
 }
 TD_LEARNERS = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
-SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3], initial=[0.0, 10.0, 20.0, 40.0])
+SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3], initial=[0.0, 20.0, 40.0, 60.0, 100.0])
 SWEEP_LAM = [0.5, 0.8]
 SWEEP_OPTIMISTIC = [0.0, 10.0, 20.0, 40.0, 100.0, 300.0]
 
@@ -252,18 +254,19 @@ def percentile_90(values: np.ndarray) -> float:
     return float(ordered[int(np.ceil(0.9 * len(ordered))) - 1])
 
 
-def td_steps_to_best(world, algorithm, steps, settings, seeds=SEEDS) -> np.ndarray:
-    result = batch_run(world, algorithm, seeds=seeds, steps=steps, gamma=GAMMA, track_gait=True,
+def td_steps_to_best(world, algorithm, steps, settings, seeds=SEEDS, gamma=GAMMA) -> np.ndarray:
+    result = batch_run(world, algorithm, seeds=seeds, steps=steps, gamma=gamma, track_gait=True,
                        **settings)
     return result.steps_to_best()
 
 
-def model_based_steps_to_best(world, epsilon, optimistic, steps, seeds=range(SEEDS)) -> np.ndarray:
+def model_based_steps_to_best(world, epsilon, optimistic, steps, seeds=range(SEEDS),
+                              gamma=GAMMA) -> np.ndarray:
     held = []
     for seed in seeds:
         Q = cl.QTable(world)
         agent = cl.Agent(cl.EpsilonGreedy(Q, epsilon, seed=seed))
-        agent.add_observer(ModelBasedLearner(Q, gamma=GAMMA, optimistic=optimistic))
+        agent.add_observer(ModelBasedLearner(Q, gamma=gamma, optimistic=optimistic))
         experiment = cl.Experiment(agent, world, steps=steps, seed=seed)
         tracker = cl.GaitTracker(Q, world)
         experiment.add_step_observer(tracker)
@@ -283,17 +286,18 @@ def learner_rows() -> list[dict]:
         settings = SETTINGS[world_name]
         where = world_name if world_name != "simulator" else f"simulator, noise {SIM_NOISE:g}"
         goal = "median ≤ 100 (best learner)" if world_name == "recorded robot" else ""
+        gamma = settings["gamma"]
         for learner in TD_LEARNERS + ("model_based",):
             chosen = dict(settings[learner])
             if learner == "model_based":
-                held = model_based_steps_to_best(world, **chosen)
+                held = model_based_steps_to_best(world, **chosen, gamma=gamma)
                 steps = chosen.pop("steps")
             else:
                 steps = settings["steps"]
-                held = td_steps_to_best(world, learner, steps, chosen)
+                held = td_steps_to_best(world, learner, steps, chosen, gamma=gamma)
             params = ", ".join(f"{k}={v:g}" for k, v in chosen.items())
             rows.append(row(f"{learner} steps to best gait ({where}), median", float(np.median(held)),
-                            None, None, goal, f"{_summary(held, steps)}; γ={GAMMA:g}, {params}"))
+                            None, None, goal, f"{_summary(held, steps)}; γ={gamma:g}, {params}"))
         held = td_steps_to_best(world, "q_learning", settings["steps"], PAPER)
         params = ", ".join(f"{k}={v:g}" for k, v in PAPER.items())
         rows.append(row(f"q_learning, the paper's settings, steps to best gait ({where}), median",
@@ -317,18 +321,20 @@ def _rank(candidates: list[tuple[dict, np.ndarray]]) -> list[tuple[dict, np.ndar
 def tune(learners=TD_LEARNERS + ("model_based",), show: int = 5) -> dict:
     """Sweep the learners' settings on the simulator; print the best few and return the winners."""
     world, steps = cl.CrawlerSim(noise=SIM_NOISE), SETTINGS["simulator"]["steps"]
+    gamma = SETTINGS["simulator"]["gamma"]
     seeds = list(range(100, 100 + SEEDS))
     chosen = {}
     for learner in (name for name in learners if name in TD_LEARNERS):
         grid = dict(SWEEP, **({"lam": SWEEP_LAM} if learner in ("q_lambda", "sarsa_lambda") else {}))
-        result = batch_run(world, learner, seeds=seeds, steps=steps, gamma=GAMMA, track_gait=True, **grid)
+        result = batch_run(world, learner, seeds=seeds, steps=steps, gamma=gamma, track_gait=True, **grid)
         held, groups = result.steps_to_best(), {}
         for p, h in zip(result.params, held):
             groups.setdefault(tuple((k, p[k]) for k in grid), []).append(h)
         chosen[learner] = _report(learner, [(dict(k), np.array(v)) for k, v in groups.items()], show)
     if "model_based" in learners:  # a Python loop per run: screen on 20 seeds, then the best 3 on all
         def measure_each(settings, n):
-            return [(setting, model_based_steps_to_best(world, steps=300, seeds=seeds[:n], **setting))
+            return [(setting, model_based_steps_to_best(world, steps=300, seeds=seeds[:n], gamma=gamma,
+                                                        **setting))
                     for setting in settings]
         screen = [dict(epsilon=e, optimistic=o) for e in SWEEP["epsilon"] for o in SWEEP_OPTIMISTIC]
         ranked = _rank(measure_each(screen, 20))
