@@ -88,18 +88,18 @@ SETTINGS = {
     "simulator": {
         "steps": 3000,
         "gamma": cl.LAB_SETTINGS["gamma"],
-        "q_learning": dict(alpha=1.0, epsilon=0.0, initial=40.0),
-        "sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
-        "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=40.0),
-        "q_lambda": dict(alpha=0.5, epsilon=0.0, initial=40.0, lam=0.5),
-        "sarsa_lambda": dict(alpha=0.5, epsilon=0.0, initial=40.0, lam=0.5),
+        "q_learning": dict(alpha=1.0, epsilon=0.0, initial=100.0),
+        "sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
+        "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
+        "q_lambda": dict(alpha=1.0, epsilon=0.0, initial=100.0, lam=0.8),
+        "sarsa_lambda": dict(alpha=0.5, epsilon=0.0, initial=100.0, lam=0.8),
         "model_based": dict(epsilon=0.1, optimistic=40.0, steps=300),
     },
 }
 TD_LEARNERS = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
 SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3], initial=[0.0, 20.0, 40.0, 60.0, 100.0])
 SWEEP_LAM = [0.5, 0.8]
-SWEEP_OPTIMISTIC = [0.0, 10.0, 20.0, 40.0, 100.0, 300.0]
+SWEEP_OPTIMISTIC = [0.0, 10.0, 20.0, 40.0, 100.0, 300.0, 600.0, 1000.0]
 
 
 def worlds() -> dict:

@@ -14,6 +14,7 @@ tabular lessons::
 Only numpy and gymnasium are imported.
 """
 
+from crawlerlib.continuous import render  # the pictures: cl.continuous.render.tile_coding_svg(...)
 from crawlerlib.continuous.features import FeatureMap, RBFFeatures, TileCoder
 from crawlerlib.continuous.linear import LinearQ, LinearQLearning, LinearSarsaLambda
 from crawlerlib.continuous.mountain_car import MountainCar, mountain_car_step
@@ -30,4 +31,5 @@ __all__ = [
     "TileCoder",
     "cart_pole_step",
     "mountain_car_step",
+    "render",
 ]
