@@ -1,7 +1,7 @@
 """Core benchmarks: the agent loop, batch runs, value iteration, and how fast each learner learns.
 
     python benchmarks/bench_core.py          # alone (about 1–2 minutes)
-    python benchmarks/bench_core.py --tune   # the sweep behind SETTINGS["simulator"] (~17 min)
+    python benchmarks/bench_core.py --tune   # the sweep behind SETTINGS["simulator"] (~40 min)
     python benchmarks/bench_core.py --tune model_based   # only some learners
     python benchmarks/run.py core        # as part of the table in docs/performance.md
 
@@ -16,8 +16,8 @@ a few repeats), because the machines we run on are shared and noisy:
   constructor's input check alone takes ~30 s at this size, so we skip it);
 - steps until each learner holds the best gait (its greedy gait is the best one
   and stays so to the end of the run), median and 90th percentile over 100 seeds,
-  on the recorded robot and on the simulator (noise 1, as in the lessons), with the
-  hyper-parameters below, and for Q-learning with the paper's settings.
+  on the recorded robot and on the simulator (noise 1.5, as lesson 05 and the virtual robot
+  use it), with the hyper-parameters below, and for Q-learning with the paper's settings.
 """
 
 from __future__ import annotations
@@ -54,26 +54,27 @@ PAPER = dict(alpha=0.3, epsilon=0.1, initial=0.0)
 #: Recorded robot: a sweep over α ∈ {0.5, 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.4, 0.6}, initial Q ∈
 #: {0, 30, 60, 100, 200}, λ ∈ {0.5, 0.8, 0.95} (its table does not change).
 #:
-#: Simulator: re-tuned on the recalibrated CrawlerSim (commit 415e0ab; the old settings were
-#: tuned on 32f3da8) with noise = SIM_NOISE, by ``python benchmarks/bench_core.py --tune``
-#: (about 17 minutes; never part of a benchmark run). TD learners, 3000 steps: α ∈ {0.3, 0.5,
-#: 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.3}, initial ∈ {0, 10, 20, 40}, λ ∈ {0.5, 0.8}, 100 runs per
-#: setting. Model-based, 300 steps: ε as above × optimistic ∈ {0, 10, 20, 40, 100, 300},
-#: screened on 20 runs (a Python loop per run), the best 3 then on 100. The sweep uses seeds
-#: 100–199, not the benchmark's 0–99, so the rows are not the lucky draws the sweep picked.
-#: Chosen: the lowest median steps to hold the best gait among settings where ≥ 90 % of the
-#: sweep's runs held it at the end (ties: the lower 90th percentile).
+#: Simulator: tuned on the fitted CrawlerSim (issue 10) with noise = SIM_NOISE and the lab's
+#: γ = LAB_SETTINGS["gamma"] (at γ 0.9 its plan from columns C–E is not its best gait; see
+#: docs/crawler_model.md), by ``python benchmarks/bench_core.py --tune`` (never part of a
+#: benchmark run). TD learners, 3000 steps: α ∈ {0.3, 0.5, 1}, ε ∈ {0, 0.05, 0.1, 0.2, 0.3},
+#: initial ∈ {0, 20, 40, 60, 100}, λ ∈ {0.5, 0.8}, 100 runs per setting. Model-based, 300 steps:
+#: ε as above × optimistic ∈ SWEEP_OPTIMISTIC, screened on 20 runs (a Python loop per run), the
+#: best 3 then on 100. The sweep uses seeds 100–199, not the benchmark's 0–99, so the rows are
+#: not the lucky draws the sweep picked. Chosen: the lowest median steps to hold the best gait
+#: among settings where ≥ 90 % of the sweep's runs held it at the end (ties: the lower 90th
+#: percentile).
 #:
-#: - Every TD learner won with ε = 0 and initial = 40: the optimism does the exploring. With
-#:   ε = 0, Q-learning, SARSA and expected SARSA make the same updates, hence equal rows.
-#:   Initial 60 or 100 (checked for Q-learning and Q(λ), α 0.5 and 1) is 7–20× slower: above
-#:   the best gait's value 5 / (1 − γ) = 50 the optimism takes long to wear off.
-#: - Model-based: ε 0.1, optimistic 40 (median 80, p90 237, 95 % held in the sweep) ahead of
-#:   ε 0.2, optimistic 40 (86, 237, 100 %) and ε 0, optimistic 300 (90, 94, 100 %, the steadiest).
+#: - Every TD learner won with ε = 0 and initial = 100: the optimism does the exploring. With
+#:   ε = 0, Q-learning, SARSA and expected SARSA make the same updates, hence equal rows. A
+#:   separate check of initial 150, 200 and 300 was slower for every learner: the best gait's
+#:   value is 5.5 / (1 − 0.95) = 110, and optimism far above it takes long to wear off.
+#: - Model-based: ε 0 with optimistic 1000 or 600 (both median 91 in the sweep, p90 104 and 106,
+#:   99 % held): any optimism above every real value makes each untried move the best one, so
+#:   the size of it stops mattering.
 #:
-#: The simulator has two best gaits, D3 → D4 → E4 → E3 and C3 → C4 → D4 → E4 → E3 → D3, both
-#: exactly 5.00 per step. Either counts: steps_to_best (and cl.GaitTracker) compare the greedy
-#: gait's reward per step with best_gait's, not its cells.
+#: The simulator's best gait is A3 → A4 → A3, 5.50 per step. steps_to_best (and cl.GaitTracker)
+#: compare the greedy gait's reward per step with best_gait's, not its cells.
 SETTINGS = {
     "recorded robot": {
         "steps": 1000,
@@ -93,11 +94,12 @@ SETTINGS = {
         "expected_sarsa": dict(alpha=1.0, epsilon=0.0, initial=100.0),
         "q_lambda": dict(alpha=1.0, epsilon=0.0, initial=100.0, lam=0.8),
         "sarsa_lambda": dict(alpha=0.5, epsilon=0.0, initial=100.0, lam=0.8),
-        "model_based": dict(epsilon=0.1, optimistic=40.0, steps=300),
+        "model_based": dict(epsilon=0.0, optimistic=1000.0, steps=300),
     },
 }
 TD_LEARNERS = ("q_learning", "sarsa", "expected_sarsa", "q_lambda", "sarsa_lambda")
-SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3], initial=[0.0, 20.0, 40.0, 60.0, 100.0])
+SWEEP = dict(alpha=[0.3, 0.5, 1.0], epsilon=[0.0, 0.05, 0.1, 0.2, 0.3],
+             initial=[0.0, 20.0, 40.0, 60.0, 100.0])
 SWEEP_LAM = [0.5, 0.8]
 SWEEP_OPTIMISTIC = [0.0, 10.0, 20.0, 40.0, 100.0, 300.0, 600.0, 1000.0]
 
