@@ -55,7 +55,8 @@ def bellman_backup(model: TabularModel, V: np.ndarray, gamma: float) -> np.ndarr
 
 def state_values(model: TabularModel, Q: np.ndarray) -> np.ndarray:
     """``V(s) = max_a Q(s, a)``; 0 for terminal states and states without a possible action."""
-    return _Sweeper(model).values(np.where(model.valid, Q, -np.inf))
+    stuck = model.terminal | ~by_action(np.logical_or, model.valid)
+    return np.where(stuck, 0.0, by_action(np.maximum, np.where(model.valid, Q, -np.inf)))
 
 
 class _Sweeper:
